@@ -1,0 +1,166 @@
+//! Collision geometry: the second arm as a capsule, fixed fiducials as circles,
+//! and exact distances between them (mm).
+//!
+//! These are the inner loop of assignment, planning and verification, so they
+//! are small branch-light functions on `DVec2` with no allocation.
+
+use glam::DVec2;
+use serde::{Deserialize, Serialize};
+
+/// A line segment in the focal plane (mm).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Segment {
+    /// One end.
+    pub a: DVec2,
+    /// The other end.
+    pub b: DVec2,
+}
+
+impl Segment {
+    /// The segment from `a` to `b` (mm).
+    pub const fn new(a: DVec2, b: DVec2) -> Self {
+        Self { a, b }
+    }
+}
+
+/// The distance (mm) from point `p` to segment `s`.
+#[inline]
+pub fn point_segment_distance(p: DVec2, s: Segment) -> f64 {
+    let ab = s.b - s.a;
+    let len2 = ab.length_squared();
+    let t = if len2 > 0.0 {
+        ((p - s.a).dot(ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (s.a + t * ab)).length()
+}
+
+#[inline]
+fn orient(a: DVec2, b: DVec2, c: DVec2) -> f64 {
+    (b - a).perp_dot(c - a)
+}
+
+/// The exact distance (mm) between two segments in the plane.
+///
+/// In 2D the closest pair of points of two non-crossing segments always
+/// includes an endpoint, so the distance is zero for a proper crossing and
+/// otherwise the least of the four endpoint-to-segment distances. Touching
+/// and collinear overlaps put an endpoint on the other segment, so they come
+/// out as zero through the same minimum.
+#[inline]
+pub fn segment_distance(s: Segment, t: Segment) -> f64 {
+    let d1 = orient(s.a, s.b, t.a);
+    let d2 = orient(s.a, s.b, t.b);
+    let d3 = orient(t.a, t.b, s.a);
+    let d4 = orient(t.a, t.b, s.b);
+    if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
+        return 0.0;
+    }
+    point_segment_distance(s.a, t)
+        .min(point_segment_distance(s.b, t))
+        .min(point_segment_distance(t.a, s))
+        .min(point_segment_distance(t.b, s))
+}
+
+/// A capsule: every point within `radius_mm` of a segment.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Capsule {
+    /// The capsule's axis.
+    pub segment: Segment,
+    /// Its radius (mm): the collision buffer.
+    pub radius_mm: f64,
+}
+
+impl Capsule {
+    /// The gap (mm) between two capsules; negative when they overlap.
+    #[inline]
+    pub fn clearance(&self, other: &Capsule) -> f64 {
+        segment_distance(self.segment, other.segment) - self.radius_mm - other.radius_mm
+    }
+
+    /// The gap (mm) between this capsule and a circle; negative on overlap.
+    #[inline]
+    pub fn clearance_to_circle(&self, circle: &Circle) -> f64 {
+        point_segment_distance(circle.centre, self.segment) - self.radius_mm - circle.radius_mm
+    }
+}
+
+/// A circle in the focal plane: how fixed fiducials are modelled.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Circle {
+    /// Centre (mm).
+    pub centre: DVec2,
+    /// Radius (mm).
+    pub radius_mm: f64,
+}
+
+/// Default radius of a fixed fiducial's collision circle (mm), from the
+/// SDSS-V fiducial buffer.
+pub const DEFAULT_FIDUCIAL_RADIUS_MM: f64 = 1.5;
+
+#[cfg(test)]
+mod tests {
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    use super::*;
+
+    fn seg(ax: f64, ay: f64, bx: f64, by: f64) -> Segment {
+        Segment::new(DVec2::new(ax, ay), DVec2::new(bx, by))
+    }
+
+    #[test]
+    fn crossing_touching_and_collinear_segments() {
+        assert_eq!(
+            segment_distance(seg(0., 0., 2., 2.), seg(0., 2., 2., 0.)),
+            0.0
+        );
+        assert_eq!(
+            segment_distance(seg(0., 0., 1., 0.), seg(1., 0., 1., 5.)),
+            0.0
+        );
+        assert_eq!(
+            segment_distance(seg(0., 0., 3., 0.), seg(1., 0., 5., 0.)),
+            0.0
+        );
+        assert_eq!(
+            segment_distance(seg(0., 0., 1., 0.), seg(3., 0., 5., 0.)),
+            2.0
+        );
+    }
+
+    #[test]
+    fn parallel_and_degenerate_segments() {
+        assert_eq!(
+            segment_distance(seg(0., 0., 4., 0.), seg(1., 3., 2., 3.)),
+            3.0
+        );
+        assert_eq!(
+            segment_distance(seg(0., 0., 0., 0.), seg(3., 4., 3., 4.)),
+            5.0
+        );
+        assert_eq!(
+            point_segment_distance(DVec2::new(5.0, 1.0), seg(0., 0., 4., 0.)),
+            2f64.sqrt()
+        );
+    }
+
+    #[test]
+    fn capsule_and_circle_clearances() {
+        let c1 = Capsule {
+            segment: seg(0., 0., 10., 0.),
+            radius_mm: 2.0,
+        };
+        let c2 = Capsule {
+            segment: seg(0., 5., 10., 5.),
+            radius_mm: 2.0,
+        };
+        assert!((c1.clearance(&c2) - 1.0).abs() < 1e-12);
+        let f = Circle {
+            centre: DVec2::new(5.0, -3.0),
+            radius_mm: 1.5,
+        };
+        assert!((c1.clearance_to_circle(&f) + 0.5).abs() < 1e-12);
+    }
+}

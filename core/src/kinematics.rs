@@ -1,0 +1,250 @@
+//! Forward and inverse kinematics of an astrobot (the paper's eq. 1), and its
+//! Jacobian.
+//!
+//! With `a` the first-arm length and `f` the fibre in the second arm's frame,
+//! the fibre sits at `q = b + a u(alpha) + R(alpha + beta) f`, where `u` is the
+//! unit vector at an angle and `R` the rotation. For the paper's bench
+//! `f = (l2, 0)` and this is eq. 1 exactly.
+
+use glam::{DMat2, DVec2};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::collision::Segment;
+use crate::robot::{JointAngles, RobotGeometry};
+
+/// Which of the two elbow configurations reaches a point.
+///
+/// Named by the angle between the first arm and the elbow-to-fibre line:
+/// `Left` when it lies in [0, 180] degrees (for a fibre on the arm's axis,
+/// beta in [0, 180], SDSS-V's only branch), `Right` when it lies in
+/// (180, 360).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Branch {
+    /// Elbow angle in [0, 180] degrees.
+    Left,
+    /// Elbow angle in (180, 360) degrees.
+    Right,
+}
+
+impl Branch {
+    /// Both branches, `Left` first.
+    pub const ALL: [Branch; 2] = [Branch::Left, Branch::Right];
+}
+
+/// Why inverse kinematics found no joint angles.
+#[derive(Clone, Copy, Debug, PartialEq, Error, Serialize, Deserialize)]
+pub enum IkError {
+    /// The point is outside the patrol annulus.
+    #[error("point is {distance_mm:.3} mm from the base, outside the patrol annulus {min_mm:.3}..{max_mm:.3} mm")]
+    OutOfReach {
+        /// Distance from the base to the point (mm).
+        distance_mm: f64,
+        /// Inner radius of the annulus (mm).
+        min_mm: f64,
+        /// Outer radius of the annulus (mm).
+        max_mm: f64,
+    },
+    /// The branch reaches the point only with a joint outside its range.
+    #[error("the {branch:?} branch needs alpha {alpha_deg:.3} deg, beta {beta_deg:.3} deg, outside the joint ranges")]
+    OutsideJointRange {
+        /// The elbow branch that was asked for.
+        branch: Branch,
+        /// The alpha it would need (degrees, in [0, 360)).
+        alpha_deg: f64,
+        /// The beta it would need (degrees, in [0, 360)).
+        beta_deg: f64,
+    },
+    /// The point has a NaN or infinite coordinate.
+    #[error("point is not finite")]
+    NotFinite,
+}
+
+/// Where the parts of one astrobot are, in focal-plane coordinates (mm).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    /// The beta axis at the end of the first arm.
+    pub elbow: DVec2,
+    /// The fibre.
+    pub fibre: DVec2,
+    /// The second arm's collision segment (the capsule's axis).
+    pub segment: Segment,
+}
+
+fn unit(deg: f64) -> DVec2 {
+    let (s, c) = deg.to_radians().sin_cos();
+    DVec2::new(c, s)
+}
+
+fn perp(v: DVec2) -> DVec2 {
+    DVec2::new(-v.y, v.x)
+}
+
+impl RobotGeometry {
+    /// The pose of a robot with its base at `base` (mm) and joints at `angles`.
+    #[inline]
+    pub fn pose(&self, base: DVec2, angles: JointAngles) -> Pose {
+        let elbow = base + self.alpha_len_mm * unit(angles.alpha);
+        let along = unit(angles.alpha + angles.beta);
+        let across = perp(along);
+        let fibre = elbow + self.fibre_mm.x * along + self.fibre_mm.y * across;
+        let segment = Segment::new(
+            elbow + self.collision_start_mm * along,
+            elbow + self.collision_end_mm * along,
+        );
+        Pose {
+            elbow,
+            fibre,
+            segment,
+        }
+    }
+
+    /// The fibre position (mm) of a robot with its base at `base`.
+    #[inline]
+    pub fn fibre(&self, base: DVec2, angles: JointAngles) -> DVec2 {
+        self.pose(base, angles).fibre
+    }
+
+    /// The beta axis position (mm) of a robot with its base at `base`.
+    #[inline]
+    pub fn elbow(&self, base: DVec2, angles: JointAngles) -> DVec2 {
+        base + self.alpha_len_mm * unit(angles.alpha)
+    }
+
+    /// The Jacobian of the fibre position with respect to (alpha, beta), in
+    /// mm per degree: column 0 is d(fibre)/d(alpha), column 1 is
+    /// d(fibre)/d(beta). Its determinant vanishes at beta = 0 and 180 degrees
+    /// (for a fibre on the arm's axis), the singularities the planner handles.
+    pub fn jacobian(&self, angles: JointAngles) -> DMat2 {
+        let pose = self.pose(DVec2::ZERO, angles);
+        let d_beta = perp(pose.fibre - pose.elbow);
+        let d_alpha = perp(pose.elbow) + d_beta;
+        DMat2::from_cols(d_alpha, d_beta) * 1f64.to_radians()
+    }
+
+    /// The joint angles that put the fibre on `point` with the given elbow
+    /// branch, alpha and beta wrapped into the joint ranges.
+    pub fn inverse(
+        &self,
+        base: DVec2,
+        point: DVec2,
+        branch: Branch,
+    ) -> Result<JointAngles, IkError> {
+        if !point.is_finite() {
+            return Err(IkError::NotFinite);
+        }
+        let a = self.alpha_len_mm;
+        let l = self.beta_len_mm();
+        let d = point - base;
+        let r = d.length();
+        let (min_mm, max_mm) = (self.min_reach_mm(), self.max_reach_mm());
+        // Relative slack so that a point computed by `fibre` at full extension
+        // (or full fold) still counts as reachable.
+        let slack = 1e-9 * max_mm;
+        if r < min_mm - slack || r > max_mm + slack {
+            return Err(IkError::OutOfReach {
+                distance_mm: r,
+                min_mm,
+                max_mm,
+            });
+        }
+        // Law of cosines for the elbow angle of the effective arm (a, l).
+        let cos_elbow = ((r * r - a * a - l * l) / (2.0 * a * l)).clamp(-1.0, 1.0);
+        let elbow = match branch {
+            Branch::Left => cos_elbow.acos(),
+            Branch::Right => -cos_elbow.acos(),
+        };
+        let alpha = d.y.atan2(d.x) - (l * elbow.sin()).atan2(a + l * elbow.cos());
+        // The fibre is off the arm's axis by this angle, seen from the elbow.
+        let offset = self.fibre_mm.y.atan2(self.fibre_mm.x);
+        let beta = elbow - offset;
+        let alpha_deg = alpha.to_degrees().rem_euclid(360.0);
+        let beta_deg = beta.to_degrees().rem_euclid(360.0);
+        match (
+            self.alpha_range.wrap(alpha_deg),
+            self.beta_range.wrap(beta_deg),
+        ) {
+            (Some(alpha), Some(beta)) => Ok(JointAngles { alpha, beta }),
+            _ => Err(IkError::OutsideJointRange {
+                branch,
+                alpha_deg,
+                beta_deg,
+            }),
+        }
+    }
+
+    /// Both branches' solutions for `point`, `Left` first.
+    pub fn inverse_both(&self, base: DVec2, point: DVec2) -> [Result<JointAngles, IkError>; 2] {
+        Branch::ALL.map(|b| self.inverse(base, point, b))
+    }
+
+    /// Whether the angles lie within both joint ranges.
+    pub fn in_joint_ranges(&self, angles: JointAngles) -> bool {
+        self.alpha_range.contains(angles.alpha) && self.beta_range.contains(angles.beta)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    use super::*;
+
+    #[test]
+    fn folded_fibre_sits_at_the_inner_radius() {
+        let g = RobotGeometry::paper_bench();
+        let f = g.fibre(DVec2::ZERO, JointAngles::FOLDED);
+        assert!((f - DVec2::new(-7.6, 0.0)).length() < 1e-12);
+    }
+
+    #[test]
+    fn extended_arm_points_along_alpha() {
+        let g = RobotGeometry::paper_bench();
+        let f = g.fibre(DVec2::new(1.0, 2.0), JointAngles::new(90.0, 0.0));
+        assert!((f - DVec2::new(1.0, 24.4)).length() < 1e-12);
+    }
+
+    #[test]
+    fn out_of_reach_is_reported() {
+        let g = RobotGeometry::paper_bench();
+        for p in [DVec2::new(3.0, 0.0), DVec2::new(0.0, 30.0)] {
+            assert!(matches!(
+                g.inverse(DVec2::ZERO, p, Branch::Left),
+                Err(IkError::OutOfReach { .. })
+            ));
+        }
+        assert_eq!(
+            g.inverse(DVec2::ZERO, DVec2::new(f64::NAN, 0.0), Branch::Left),
+            Err(IkError::NotFinite)
+        );
+    }
+
+    #[test]
+    fn sdss_v_right_branch_is_outside_the_beta_range() {
+        let g = RobotGeometry::sdss_v();
+        let p = DVec2::new(12.0, 5.0);
+        assert!(g.inverse(DVec2::ZERO, p, Branch::Left).is_ok());
+        assert!(matches!(
+            g.inverse(DVec2::ZERO, p, Branch::Right),
+            Err(IkError::OutsideJointRange {
+                branch: Branch::Right,
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn jacobian_is_singular_when_folded_or_extended() {
+        let g = RobotGeometry::paper_bench();
+        for beta in [0.0, 180.0] {
+            let det = g.jacobian(JointAngles::new(37.0, beta)).determinant();
+            assert!(det.abs() < 1e-12, "det {det} at beta {beta}");
+        }
+        // det = l1 l2 sin(beta), in mm^2 per rad^2; ours is per deg^2.
+        let det = g.jacobian(JointAngles::new(10.0, 90.0)).determinant();
+        let expected = 7.4 * 15.0 * 1f64.to_radians().powi(2);
+        assert!((det - expected).abs() < 1e-12);
+    }
+}

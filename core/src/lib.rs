@@ -1,0 +1,30 @@
+//! # csa-core
+//!
+//! The completeness seeker algorithm (CSA) for astrobots, after Macktoobian et
+//! al., "Experimental evaluation of complete safe coordination of astrobots
+//! for SDSS-V" (Experimental Astronomy, 2020). Pure Rust with no I/O and no
+//! threads, so the same code runs natively, in the gateway, and in the
+//! browser as WebAssembly.
+//!
+//! The modules follow the paper:
+//!
+//! - [`robot`]: the astrobot, its arms, joint ranges and speeds (Table 1).
+//! - [`kinematics`]: eq. 1, its inverse with both elbow branches, the Jacobian.
+//! - [`collision`]: the second arm as a capsule, fiducials, exact distances.
+//! - [`layout`]: focal-plane layouts, the hex lattice, the layout file.
+//! - [`focal_plane`]: robots with their neighbours and neighbourhoods
+//!   (section 2.2, Fig. 4), configurations and their clearance.
+//!
+//! Units: millimetres, degrees, seconds.
+
+pub mod collision;
+pub mod focal_plane;
+pub mod kinematics;
+pub mod layout;
+pub mod robot;
+
+pub use collision::{Capsule, Circle, Segment};
+pub use focal_plane::{Clearance, Configuration, Contact, Fiducial, FocalPlane, Robot};
+pub use kinematics::{Branch, IkError, Pose};
+pub use layout::{Layout, LayoutError, LayoutErrorKind, ParseOptions, Site, SiteKind};
+pub use robot::{JointAngles, JointRange, RobotGeometry};
