@@ -282,7 +282,10 @@ impl FocalPlane {
             }
         };
         for &(a, b) in &self.robot_pairs {
-            consider(capsules[a].clearance(&capsules[b]), Contact::Robots { a, b });
+            consider(
+                capsules[a].clearance(&capsules[b]),
+                Contact::Robots { a, b },
+            );
         }
         for (robot, capsule) in capsules.iter().enumerate() {
             for &fiducial in &self.fiducials_near[robot] {
@@ -338,7 +341,10 @@ impl Grid {
     }
 
     fn cell(p: DVec2, cell_mm: f64) -> (i64, i64) {
-        ((p.x / cell_mm).floor() as i64, (p.y / cell_mm).floor() as i64)
+        (
+            (p.x / cell_mm).floor() as i64,
+            (p.y / cell_mm).floor() as i64,
+        )
     }
 
     /// Indices of the points in the 3 x 3 cells around `p`: a superset of
@@ -416,7 +422,10 @@ mod tests {
         let c = plane.min_clearance(&config);
         assert!(c.clearance_mm < 0.0);
         assert_eq!(c.contact, Some(Contact::Robots { a: 0, b: 1 }));
-        assert_eq!(plane.collisions(&config), vec![Contact::Robots { a: 0, b: 1 }]);
+        assert_eq!(
+            plane.collisions(&config),
+            vec![Contact::Robots { a: 0, b: 1 }]
+        );
     }
 
     #[test]

@@ -37,7 +37,9 @@ impl Branch {
 #[derive(Clone, Copy, Debug, PartialEq, Error, Serialize, Deserialize)]
 pub enum IkError {
     /// The point is outside the patrol annulus.
-    #[error("point is {distance_mm:.3} mm from the base, outside the patrol annulus {min_mm:.3}..{max_mm:.3} mm")]
+    #[error(
+        "point is {distance_mm:.3} mm from the base, outside the patrol annulus {min_mm:.3}..{max_mm:.3} mm"
+    )]
     OutOfReach {
         /// Distance from the base to the point (mm).
         distance_mm: f64,
@@ -47,7 +49,9 @@ pub enum IkError {
         max_mm: f64,
     },
     /// The branch reaches the point only with a joint outside its range.
-    #[error("the {branch:?} branch needs alpha {alpha_deg:.3} deg, beta {beta_deg:.3} deg, outside the joint ranges")]
+    #[error(
+        "the {branch:?} branch needs alpha {alpha_deg:.3} deg, beta {beta_deg:.3} deg, outside the joint ranges"
+    )]
     OutsideJointRange {
         /// The elbow branch that was asked for.
         branch: Branch,

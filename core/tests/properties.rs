@@ -24,10 +24,18 @@ fn point_in_annulus(rng: &mut ChaCha8Rng, base: DVec2, r_min: f64, r_max: f64) -
 
 fn round_trip(geometry: &RobotGeometry, seed: u64, draws: usize) -> usize {
     let mut rng = rng(seed);
-    let base = DVec2::new(rng.random_range(-100.0..100.0), rng.random_range(-100.0..100.0));
+    let base = DVec2::new(
+        rng.random_range(-100.0..100.0),
+        rng.random_range(-100.0..100.0),
+    );
     let mut solved = 0;
     for _ in 0..draws {
-        let p = point_in_annulus(&mut rng, base, geometry.min_reach_mm(), geometry.max_reach_mm());
+        let p = point_in_annulus(
+            &mut rng,
+            base,
+            geometry.min_reach_mm(),
+            geometry.max_reach_mm(),
+        );
         for branch in Branch::ALL {
             match geometry.inverse(base, p, branch) {
                 Ok(angles) => {
@@ -69,11 +77,21 @@ fn branches_differ_and_forward_then_inverse_recovers_the_angles() {
     for _ in 0..2000 {
         let angles = JointAngles::new(rng.random_range(0.0..360.0), rng.random_range(1.0..359.0));
         let p = g.fibre(DVec2::ZERO, angles);
-        let branch = if angles.beta <= 180.0 { Branch::Left } else { Branch::Right };
+        let branch = if angles.beta <= 180.0 {
+            Branch::Left
+        } else {
+            Branch::Right
+        };
         let back = g.inverse(DVec2::ZERO, p, branch).unwrap();
         let wrap = |d: f64| (d + 180.0).rem_euclid(360.0) - 180.0;
-        assert!(wrap(back.alpha - angles.alpha).abs() < 1e-7, "{angles:?} {back:?}");
-        assert!(wrap(back.beta - angles.beta).abs() < 1e-7, "{angles:?} {back:?}");
+        assert!(
+            wrap(back.alpha - angles.alpha).abs() < 1e-7,
+            "{angles:?} {back:?}"
+        );
+        assert!(
+            wrap(back.beta - angles.beta).abs() < 1e-7,
+            "{angles:?} {back:?}"
+        );
     }
 }
 
@@ -124,7 +142,9 @@ fn sampled_distance(s: Segment, t: Segment) -> f64 {
 #[test]
 fn segment_distance_against_brute_force_sampling() {
     let mut rng = rng(5);
-    let point = |rng: &mut ChaCha8Rng| DVec2::new(rng.random_range(-20.0..20.0), rng.random_range(-20.0..20.0));
+    let point = |rng: &mut ChaCha8Rng| {
+        DVec2::new(rng.random_range(-20.0..20.0), rng.random_range(-20.0..20.0))
+    };
     for _ in 0..200 {
         let s = Segment::new(point(&mut rng), point(&mut rng));
         let t = Segment::new(point(&mut rng), point(&mut rng));

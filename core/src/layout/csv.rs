@@ -103,7 +103,9 @@ pub enum LayoutErrorKind {
         value: String,
     },
     /// Two sites are closer than the minimum spacing.
-    #[error("site {id} is {distance_mm:.3} mm from site {other_id} (line {other_line}), closer than the minimum spacing of {min_mm} mm")]
+    #[error(
+        "site {id} is {distance_mm:.3} mm from site {other_id} (line {other_line}), closer than the minimum spacing of {min_mm} mm"
+    )]
     TooClose {
         /// This line's site.
         id: u32,
@@ -262,7 +264,7 @@ fn parse_site(record: &::csv::StringRecord, columns: &[usize; 4]) -> Result<Site
 /// one. A uniform grid of `min_mm` cells keeps this linear in the number of
 /// sites, which matters for 20,000-robot planes.
 fn check_spacing(sites: &[Site], lines: &[u64], min_mm: f64) -> Result<(), LayoutError> {
-    if !(min_mm > 0.0) {
+    if min_mm.is_nan() || min_mm <= 0.0 {
         return Ok(());
     }
     let cell_of = |p: DVec2| ((p.x / min_mm).floor() as i64, (p.y / min_mm).floor() as i64);
