@@ -10,9 +10,8 @@ native_log=$(mktemp)
 node_log=$(mktemp)
 trap 'rm -f "$native_log" "$node_log"' EXIT
 
-# Doctests are left out on both sides: cargo does not run them for wasm32.
-cargo test -p csa-core --lib --tests 2>&1 | tee "$native_log" | grep -E '^test result' || true
-wasm-pack test --node core -- --lib --tests 2>&1 | tee "$node_log" | grep -E '^test result|^error|panicked' || true
+cargo test -p csa-core 2>&1 | tee "$native_log" | grep -E '^test result' || true
+wasm-pack test --node core 2>&1 | tee "$node_log" | grep -E '^test result|^error|panicked' || true
 
 native=$(count < "$native_log")
 node=$(count < "$node_log")
