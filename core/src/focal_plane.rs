@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::collision::{Capsule, Circle, DEFAULT_FIDUCIAL_RADIUS_MM};
 use crate::kinematics::Pose;
-use crate::layout::{Layout, SiteKind};
+use crate::layout::{Layout, Site, SiteKind};
 use crate::robot::{JointAngles, RobotGeometry};
 
 /// One astrobot of the focal plane.
@@ -94,8 +94,10 @@ impl Configuration {
 }
 
 /// Robots, fiducials and geometry of one focal plane, with its neighbour
-/// relations precomputed.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// relations precomputed. It serialises as its layout and geometry, from
+/// which everything else is derived again.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(from = "PlaneSpec", into = "PlaneSpec")]
 pub struct FocalPlane {
     /// The robot geometry shared by every robot.
     pub geometry: RobotGeometry,
@@ -108,6 +110,39 @@ pub struct FocalPlane {
     fiducials_near: Vec<Vec<usize>>,
     robot_pairs: Vec<(usize, usize)>,
     index_of: HashMap<u32, usize>,
+    grid: Grid,
+}
+
+/// What a [`FocalPlane`] is made from: its serialised form.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlaneSpec {
+    /// The sites.
+    pub layout: Layout,
+    /// The robots' geometry.
+    pub geometry: RobotGeometry,
+}
+
+impl From<PlaneSpec> for FocalPlane {
+    fn from(spec: PlaneSpec) -> Self {
+        FocalPlane::new(&spec.layout, spec.geometry)
+    }
+}
+
+impl From<FocalPlane> for PlaneSpec {
+    fn from(plane: FocalPlane) -> Self {
+        PlaneSpec {
+            layout: plane.layout(),
+            geometry: plane.geometry,
+        }
+    }
+}
+
+impl PartialEq for FocalPlane {
+    fn eq(&self, other: &Self) -> bool {
+        self.geometry == other.geometry
+            && self.robots == other.robots
+            && self.fiducials == other.fiducials
+    }
 }
 
 /// Bases closer than this many pitches are adjacent: halfway between the
@@ -188,7 +223,47 @@ impl FocalPlane {
             fiducials_near,
             robot_pairs,
             index_of,
+            grid,
         }
+    }
+
+    /// The layout this plane was made from: robots (disabled ones marked),
+    /// then fiducials.
+    pub fn layout(&self) -> Layout {
+        let robots = self.robots.iter().map(|r| Site {
+            id: r.id,
+            pos: r.base,
+            kind: if r.enabled {
+                SiteKind::Robot
+            } else {
+                SiteKind::Disabled
+            },
+        });
+        let fiducials = self.fiducials.iter().map(|f| Site {
+            id: f.id,
+            pos: f.circle.centre,
+            kind: SiteKind::Fiducial,
+        });
+        Layout {
+            sites: robots.chain(fiducials).collect(),
+        }
+    }
+
+    /// Robots whose base lies within `radius_mm` of `point` (indices, in no
+    /// particular order).
+    ///
+    /// # Panics
+    /// When `radius_mm` exceeds twice the robots' reach: the lookup grid is
+    /// built for queries up to that size.
+    pub fn robots_within(&self, point: DVec2, radius_mm: f64) -> impl Iterator<Item = usize> + '_ {
+        assert!(
+            radius_mm <= self.grid.cell_mm,
+            "query radius {radius_mm} mm exceeds the grid"
+        );
+        let r2 = radius_mm * radius_mm;
+        self.grid
+            .near(point)
+            .filter(move |&i| self.robots[i].base.distance_squared(point) <= r2)
     }
 
     /// The paper's bench: 19 robots with the bench geometry.
@@ -298,6 +373,19 @@ impl FocalPlane {
         best
     }
 
+    /// A contact in words, with positioner and fiducial ids.
+    pub fn describe(&self, contact: Contact) -> String {
+        match contact {
+            Contact::Robots { a, b } => {
+                format!("robots {} and {}", self.robots[a].id, self.robots[b].id)
+            }
+            Contact::Fiducial { robot, fiducial } => format!(
+                "robot {} and fiducial {}",
+                self.robots[robot].id, self.fiducials[fiducial].id
+            ),
+        }
+    }
+
     /// Every contact whose clearance is negative in this configuration.
     pub fn collisions(&self, config: &Configuration) -> Vec<Contact> {
         assert_eq!(config.angles.len(), self.len(), "one angle pair per robot");
@@ -325,6 +413,7 @@ impl FocalPlane {
 /// Written here rather than taken from a spatial-index crate: a hash of cells
 /// is a dozen lines, has no dependency to build for Wasm, and is as fast as
 /// needed for the regular densities of a focal plane.
+#[derive(Clone, Debug)]
 struct Grid {
     cell_mm: f64,
     cells: HashMap<(i64, i64), Vec<usize>>,

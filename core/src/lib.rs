@@ -14,17 +14,32 @@
 //! - [`layout`]: focal-plane layouts, the hex lattice, the layout file.
 //! - [`focal_plane`]: robots with their neighbours and neighbourhoods
 //!   (section 2.2, Fig. 4), configurations and their clearance.
+//! - [`targets`]: the paper's target distributions (section 3.3) and sky
+//!   catalogs projected onto the focal plane.
+//! - [`reachability`]: which robots can put their fibre on which target.
+//! - [`assignment`]: the optimal target assignment and the paper's
+//!   heuristics, with conflict repair.
+//! - [`scenario`]: reproducible experiment scenarios from a seed.
 //!
 //! Units: millimetres, degrees, seconds.
 
+pub mod assignment;
 pub mod collision;
 pub mod focal_plane;
 pub mod kinematics;
 pub mod layout;
+pub mod reachability;
 pub mod robot;
+pub mod scenario;
+mod table;
+pub mod targets;
 
+pub use assignment::{Assignment, AssignmentError, AssignmentOptions, Park, Strategy, assign};
 pub use collision::{Capsule, Circle, Segment};
 pub use focal_plane::{Clearance, Configuration, Contact, Fiducial, FocalPlane, Robot};
 pub use kinematics::{Branch, IkError, Pose};
 pub use layout::{Layout, LayoutError, LayoutErrorKind, ParseOptions, Site, SiteKind};
+pub use reachability::{Reach, ReachOptions, Reachability};
 pub use robot::{JointAngles, JointRange, RobotGeometry};
+pub use scenario::{Scenario, ScenarioError, ScenarioSpec, StartKind};
+pub use targets::{Catalog, Distribution, Field, PlateScale, Target};

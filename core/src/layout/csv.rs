@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::{Layout, Site, SiteKind};
+use crate::table::{self, NumberProblem};
 
 /// The columns of a layout file.
 pub const COLUMNS: [&str; 4] = ["id", "x_mm", "y_mm", "kind"];
@@ -138,11 +139,7 @@ impl Layout {
 
     /// Reads a layout file.
     pub fn from_csv_with(text: &str, options: &ParseOptions) -> Result<Self, LayoutError> {
-        let mut reader = ::csv::ReaderBuilder::new()
-            .trim(::csv::Trim::All)
-            .comment(Some(b'#'))
-            .flexible(true)
-            .from_reader(text.as_bytes());
+        let mut reader = table::reader(text);
         let header = reader
             .headers()
             .map_err(|e| error(1, LayoutErrorKind::Syntax(e.to_string())))?
@@ -169,7 +166,7 @@ impl Layout {
                 let line = e.position().map_or(0, |p| p.line());
                 error(line, LayoutErrorKind::Syntax(e.to_string()))
             })?;
-            let line = record.position().map_or(0, |p| p.line());
+            let line = table::line_of(&record);
             if record.len() != header.len() {
                 return Err(error(
                     line,
@@ -237,20 +234,11 @@ fn parse_site(record: &::csv::StringRecord, columns: &[usize; 4]) -> Result<Site
     })?;
     let coordinate = |c: usize| -> Result<f64, LayoutErrorKind> {
         let text = field(c);
-        let value = text
-            .parse::<f64>()
-            .map_err(|_| LayoutErrorKind::NotANumber {
-                column: COLUMNS[c].to_string(),
-                value: text.to_string(),
-            })?;
-        if value.is_finite() {
-            Ok(value)
-        } else {
-            Err(LayoutErrorKind::NotFinite {
-                column: COLUMNS[c].to_string(),
-                value: text.to_string(),
-            })
-        }
+        let (column, value) = (COLUMNS[c].to_string(), text.to_string());
+        table::finite(text).map_err(|problem| match problem {
+            NumberProblem::NotANumber => LayoutErrorKind::NotANumber { column, value },
+            NumberProblem::NotFinite => LayoutErrorKind::NotFinite { column, value },
+        })
     };
     let pos = DVec2::new(coordinate(1)?, coordinate(2)?);
     let kind_text = field(3);

@@ -1,0 +1,352 @@
+//! Target assignment (the paper's section 3.3 and its 2020 optimal-assignment
+//! paper): which robot takes which target.
+//!
+//! Every strategy works on the same sparse robot-target graph from
+//! [`crate::reachability`] and ends with the same conflict repair, so their
+//! results compare directly:
+//!
+//! - [`Strategy::Optimal`]: at most one target per robot and one robot per
+//!   target, maximising the number of assigned targets, then their total
+//!   priority, then minimising the total coordination effort, solved exactly
+//!   ([`matching`]).
+//! - [`Strategy::Nearest`]: the paper's "minimum coordination", greedily the
+//!   cheapest robot-target pairs first.
+//! - [`Strategy::MaxDistribution`]: the paper's heuristic of spreading the
+//!   assigned robots apart, each robot in turn taking the free target farthest
+//!   from its neighbours' fibres.
+//!
+//! **Coordination effort** of a robot is the time (s) it needs to go from its
+//! start angles to its final angles with both joints moving at once at their
+//! maximum speeds: `max(|d alpha| / alpha_speed, |d beta| / beta_speed)`.
+//! Joints do not wrap: the ranges end at hard stops. Robots left without a
+//! target park (folded, or staying where they are, by option) and their
+//! parking effort counts too, so the total is the whole plane's effort.
+//!
+//! **Repair**: the matching knows nothing of arms. Afterwards every pair of
+//! robots that can touch is checked at the final configuration (capsules),
+//! and adjacent assigned robots must keep their fibres at least the
+//! planner's envelope apart. A conflict is repaired by the cheapest of:
+//! flipping one robot's elbow branch, keeping a parked robot where it is
+//! instead of folding it, or giving up the less valuable target (lower
+//! priority, then higher effort). Every target given up is reported.
+
+pub mod matching;
+
+mod heuristics;
+mod repair;
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::focal_plane::{Configuration, FocalPlane};
+use crate::reachability::{Reach, ReachOptions, Reachability};
+use crate::robot::{JointAngles, RobotGeometry};
+use crate::targets::Target;
+
+pub use self::repair::{Conflict, GivenUp};
+
+/// Default collision-avoidance envelope between fibres (mm): the CAPF's `D`,
+/// which the planner also uses by default. Adjacent fibres closer than this
+/// would feel each other's repulsion at their targets.
+pub const DEFAULT_ENVELOPE_MM: f64 = 5.0;
+
+/// How to pick targets for robots.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Strategy {
+    /// Exact: most targets, then most priority, then least effort.
+    #[default]
+    Optimal,
+    /// Greedy cheapest pairs first (the paper's minimum coordination).
+    Nearest,
+    /// Greedy spreading (the paper's maximum distribution).
+    MaxDistribution,
+}
+
+impl Strategy {
+    /// All strategies, for comparisons.
+    pub const ALL: [Strategy; 3] = [
+        Strategy::Optimal,
+        Strategy::Nearest,
+        Strategy::MaxDistribution,
+    ];
+
+    /// The name used on command lines and in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Strategy::Optimal => "optimal",
+            Strategy::Nearest => "nearest",
+            Strategy::MaxDistribution => "max-distribution",
+        }
+    }
+
+    /// Parses [`Strategy::as_str`].
+    pub fn parse(text: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| s.as_str() == text)
+    }
+}
+
+/// Where robots without a target go.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Park {
+    /// Fold (alpha 0, beta 180 degrees).
+    #[default]
+    Fold,
+    /// Stay at the start angles.
+    Stay,
+}
+
+/// Options of an assignment.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AssignmentOptions {
+    /// The strategy.
+    pub strategy: Strategy,
+    /// Where robots without a target go.
+    pub park: Park,
+    /// Smallest distance between the fibres of adjacent assigned robots (mm);
+    /// 0 turns the rule off.
+    pub envelope_mm: f64,
+    /// Reachability options (the disabled-robot side constraint).
+    pub reach: ReachOptions,
+}
+
+impl Default for AssignmentOptions {
+    fn default() -> Self {
+        Self {
+            strategy: Strategy::Optimal,
+            park: Park::Fold,
+            envelope_mm: DEFAULT_ENVELOPE_MM,
+            reach: ReachOptions::default(),
+        }
+    }
+}
+
+/// Why an assignment could not be made.
+#[derive(Clone, Debug, PartialEq, Error, Serialize, Deserialize)]
+pub enum AssignmentError {
+    /// The start configuration does not have one entry per robot.
+    #[error("the start configuration has {found} robots, the plane {expected}")]
+    ConfigurationLength {
+        /// Robots on the plane.
+        expected: usize,
+        /// Entries in the configuration.
+        found: usize,
+    },
+    /// A start angle is NaN, infinite or outside its joint range.
+    #[error(
+        "robot {robot}: start angles alpha {alpha} beta {beta} deg are not finite or outside the joint ranges"
+    )]
+    BadStart {
+        /// Positioner id.
+        robot: u32,
+        /// Its alpha (degrees).
+        alpha: f64,
+        /// Its beta (degrees).
+        beta: f64,
+    },
+    /// Two robots (or a robot and a fiducial) collide at the start.
+    #[error("the start configuration collides: {0}")]
+    StartCollides(String),
+    /// A target has a NaN or infinite coordinate or priority, or a negative priority.
+    #[error("target {id}: position and priority must be finite, priority zero or more")]
+    BadTarget {
+        /// The target's id.
+        id: u64,
+    },
+    /// The envelope is negative or not a number.
+    #[error("envelope_mm must be zero or more, got {0}")]
+    BadEnvelope(f64),
+}
+
+/// A robot's part in an assignment.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RobotAssignment {
+    /// The target's index in the targets given, `None` when parked.
+    pub target: Option<usize>,
+    /// The robot's final angles (degrees).
+    pub angles: JointAngles,
+    /// Its coordination effort (s).
+    pub effort_s: f64,
+}
+
+/// The result of an assignment.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Assignment {
+    /// The strategy used.
+    pub strategy: Strategy,
+    /// One entry per robot of the plane, in plane order.
+    pub robots: Vec<RobotAssignment>,
+    /// Targets assigned.
+    pub assigned: usize,
+    /// Their total priority.
+    pub total_priority: f64,
+    /// The total coordination effort of every robot, parking included (s).
+    pub total_effort_s: f64,
+    /// Targets the repair gave up, with the conflict behind each.
+    pub given_up: Vec<GivenUp>,
+    /// Targets no working robot can reach (indices).
+    pub unreachable: Vec<usize>,
+    /// Unreachable targets inside a disabled robot's patrol zone (indices).
+    pub orphans: Vec<usize>,
+    /// Connected components of the robot-target graph.
+    pub components: usize,
+    /// Robots in the largest component.
+    pub largest_component: usize,
+}
+
+impl Assignment {
+    /// The final configuration: every robot's angles.
+    pub fn final_configuration(&self) -> Configuration {
+        Configuration {
+            angles: self.robots.iter().map(|r| r.angles).collect(),
+        }
+    }
+}
+
+/// The time (s) to move from `from` to `to` with both joints at full speed.
+pub fn effort_s(geometry: &RobotGeometry, from: JointAngles, to: JointAngles) -> f64 {
+    ((to.alpha - from.alpha).abs() / geometry.alpha_speed_dps)
+        .max((to.beta - from.beta).abs() / geometry.beta_speed_dps)
+}
+
+/// One robot's ways to take one target: its reaches (one per branch), the
+/// cheapest first.
+#[derive(Clone, Debug)]
+pub(crate) struct Candidate {
+    pub target: usize,
+    pub reaches: Vec<Reach>,
+    pub effort_s: f64,
+}
+
+/// Everything the strategies and the repair share.
+pub(crate) struct Problem<'a> {
+    pub plane: &'a FocalPlane,
+    pub start: &'a Configuration,
+    pub targets: &'a [Target],
+    pub options: &'a AssignmentOptions,
+    /// Each robot's candidates, by target index.
+    pub candidates: Vec<Vec<Candidate>>,
+    /// Each robot's angles when it has no target.
+    pub park: Vec<JointAngles>,
+}
+
+/// Assigns `targets` to the robots of `plane` starting at `start`.
+pub fn assign(
+    plane: &FocalPlane,
+    start: &Configuration,
+    targets: &[Target],
+    options: &AssignmentOptions,
+) -> Result<Assignment, AssignmentError> {
+    validate(plane, start, targets, options)?;
+    let reach = Reachability::compute(plane, start, targets, &options.reach);
+    let problem = Problem::new(plane, start, targets, options, &reach);
+    let (choice, components, largest_component) = match options.strategy {
+        Strategy::Optimal => heuristics::optimal(&problem),
+        Strategy::Nearest => (heuristics::nearest(&problem), 0, 0),
+        Strategy::MaxDistribution => (heuristics::max_distribution(&problem), 0, 0),
+    };
+    let (robots, given_up) = repair::repair(&problem, choice);
+    let assigned = robots.iter().filter(|r| r.target.is_some()).count();
+    Ok(Assignment {
+        strategy: options.strategy,
+        assigned,
+        total_priority: robots
+            .iter()
+            .filter_map(|r| r.target)
+            .map(|t| targets[t].priority)
+            .sum(),
+        total_effort_s: robots.iter().map(|r| r.effort_s).sum(),
+        robots,
+        given_up,
+        unreachable: reach.unreachable().collect(),
+        orphans: reach.orphans,
+        components,
+        largest_component,
+    })
+}
+
+fn validate(
+    plane: &FocalPlane,
+    start: &Configuration,
+    targets: &[Target],
+    options: &AssignmentOptions,
+) -> Result<(), AssignmentError> {
+    if start.angles.len() != plane.len() {
+        return Err(AssignmentError::ConfigurationLength {
+            expected: plane.len(),
+            found: start.angles.len(),
+        });
+    }
+    for (robot, a) in plane.robots.iter().zip(&start.angles) {
+        if !(a.is_finite() && plane.geometry.in_joint_ranges(*a)) {
+            return Err(AssignmentError::BadStart {
+                robot: robot.id,
+                alpha: a.alpha,
+                beta: a.beta,
+            });
+        }
+    }
+    if let Some(contact) = plane.collisions(start).first() {
+        return Err(AssignmentError::StartCollides(plane.describe(*contact)));
+    }
+    if let Some(t) = targets
+        .iter()
+        .find(|t| !(t.pos.is_finite() && t.priority.is_finite() && t.priority >= 0.0))
+    {
+        return Err(AssignmentError::BadTarget { id: t.id });
+    }
+    if !(options.envelope_mm.is_finite() && options.envelope_mm >= 0.0) {
+        return Err(AssignmentError::BadEnvelope(options.envelope_mm));
+    }
+    Ok(())
+}
+
+impl<'a> Problem<'a> {
+    fn new(
+        plane: &'a FocalPlane,
+        start: &'a Configuration,
+        targets: &'a [Target],
+        options: &'a AssignmentOptions,
+        reach: &Reachability,
+    ) -> Self {
+        let g = &plane.geometry;
+        let mut candidates: Vec<Vec<Candidate>> = vec![Vec::new(); plane.len()];
+        for (t, reaches) in reach.per_target.iter().enumerate() {
+            // Reaches come sorted by robot: group each robot's branches.
+            for group in reaches.chunk_by(|a, b| a.robot == b.robot) {
+                let i = group[0].robot;
+                let mut reaches = group.to_vec();
+                let cost = |r: &Reach| effort_s(g, start.angles[i], r.angles);
+                reaches.sort_by(|a, b| cost(a).total_cmp(&cost(b)));
+                candidates[i].push(Candidate {
+                    target: t,
+                    effort_s: cost(&reaches[0]),
+                    reaches,
+                });
+            }
+        }
+        let park = plane
+            .robots
+            .iter()
+            .zip(&start.angles)
+            .map(|(robot, &a)| match options.park {
+                Park::Fold if robot.enabled => JointAngles::FOLDED,
+                _ => a,
+            })
+            .collect();
+        Self {
+            plane,
+            start,
+            targets,
+            options,
+            candidates,
+            park,
+        }
+    }
+
+    /// The effort (s) of parking robot `i`.
+    pub fn park_effort(&self, i: usize) -> f64 {
+        effort_s(&self.plane.geometry, self.start.angles[i], self.park[i])
+    }
+}
