@@ -1,8 +1,10 @@
 //! `csa`: the command line of the completeness seeker algorithm.
 //!
-//! At this stage it inspects and writes focal-plane layouts; planning,
-//! checking, experiments and benchmarks come with the planner.
+//! At this stage it inspects and writes focal-plane layouts and assigns
+//! targets; planning, checking, experiments and benchmarks come with the
+//! planner.
 
+mod assign;
 mod layout;
 
 use std::process::ExitCode;
@@ -23,12 +25,14 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     Layout(layout::Args),
+    Assign(assign::Args),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Layout(args) => layout::run(&args),
+        Command::Assign(args) => assign::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

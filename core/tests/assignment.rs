@@ -119,6 +119,7 @@ fn optimal_assigns_at_least_as_many_as_the_heuristics() {
 
 #[test]
 fn scenario_targets_admit_a_complete_assignment() {
+    let (mut runs, mut complete, mut targets, mut lost) = (0, 0, 0, 0);
     for plane in planes() {
         for seed in 0..5 {
             for spec in [
@@ -131,13 +132,23 @@ fn scenario_targets_admit_a_complete_assignment() {
                 assert!(plane.collisions(&s.start).is_empty());
                 let a =
                     assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
-                // The matching finds a full assignment; repair may trade a few
-                // targets when the cheapest full matching has arms crossing.
+                // The matching finds a full assignment; repair may give up a
+                // target when no conflict-free full assignment is found.
                 assert_eq!(a.assigned + a.given_up.len(), working, "seed {seed}");
                 assert!(a.unreachable.is_empty());
+                runs += 1;
+                complete += usize::from(a.assigned == working);
+                targets += working;
+                lost += working - a.assigned;
             }
         }
     }
+    // Measured (`cargo test -p csa-core --test assignment -- --nocapture`):
+    // 35 of these 40 end complete, 6 targets lost of 1520; the planes with
+    // fiducials and disabled robots are the tight ones.
+    println!("{complete} of {runs} scenarios complete, {lost} of {targets} targets lost");
+    assert!(complete * 10 >= runs * 8, "{complete} of {runs} complete");
+    assert!(lost * 100 <= targets, "{lost} of {targets} targets lost");
 }
 
 #[test]

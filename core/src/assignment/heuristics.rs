@@ -15,7 +15,7 @@ pub(crate) fn optimal(p: &Problem) -> (Choice, usize, usize) {
         let edges = candidates.iter().map(|c| {
             (
                 c.target,
-                Cost::assign(p.targets[c.target].priority, c.effort_s),
+                Cost::assign(p.targets[c.target].priority, c.effort_s + c.penalty_s),
             )
         });
         graph.push_row(Cost::park(p.park_effort(i)), edges);
@@ -44,7 +44,11 @@ pub(crate) fn nearest(p: &Problem) -> Choice {
         .candidates
         .iter()
         .enumerate()
-        .flat_map(|(i, cs)| cs.iter().enumerate().map(move |(k, c)| (c.effort_s, i, k)))
+        .flat_map(|(i, cs)| {
+            cs.iter()
+                .enumerate()
+                .map(move |(k, c)| (c.effort_s + c.penalty_s, i, k))
+        })
         .collect();
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then((a.1, a.2).cmp(&(b.1, b.2))));
     let mut taken = vec![false; p.targets.len()];
@@ -81,7 +85,7 @@ pub(crate) fn max_distribution(p: &Problem) -> Choice {
             .max_by(|(_, a), (_, b)| {
                 spread(a.target)
                     .total_cmp(&spread(b.target))
-                    .then(b.effort_s.total_cmp(&a.effort_s))
+                    .then((b.effort_s + b.penalty_s).total_cmp(&(a.effort_s + a.penalty_s)))
             })
             .map(|(k, _)| k);
         if let Some(k) = best {

@@ -27,8 +27,18 @@
 //! and adjacent assigned robots must keep their fibres at least the
 //! planner's envelope apart. A conflict is repaired by the cheapest of:
 //! flipping one robot's elbow branch, keeping a parked robot where it is
-//! instead of folding it, or giving up the less valuable target (lower
-//! priority, then higher effort). Every target given up is reported.
+//! instead of folding it, or taking the less valuable target (lower
+//! priority, then higher effort) from its robot; parked robots then take
+//! free targets they can reach without conflict. When a round had to give
+//! targets up, every robot-target pair that took part in a conflict gets a
+//! penalty of [`CONFLICT_PENALTY_S`] added to its cost and the matching runs
+//! again; the count term keeps the number of targets at its maximum, so the
+//! penalties only steer the matching to other full matchings. This repeats
+//! until a round needs no give-up (at most [`AssignmentOptions::max_rounds`] rounds, and no more than
+//! [`AssignmentOptions::patience_rounds`] in a row without a better outcome).
+//! The best round is kept (most targets, then priority, then least
+//! effort), and each target its repair gave up, and no robot has in the end,
+//! is reported with its conflict.
 
 pub mod matching;
 
@@ -39,6 +49,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::focal_plane::{Configuration, FocalPlane};
+use crate::kinematics::Pose;
 use crate::reachability::{Reach, ReachOptions, Reachability};
 use crate::robot::{JointAngles, RobotGeometry};
 use crate::targets::Target;
@@ -49,6 +60,16 @@ pub use self::repair::{Conflict, GivenUp};
 /// which the planner also uses by default. Adjacent fibres closer than this
 /// would feel each other's repulsion at their targets.
 pub const DEFAULT_ENVELOPE_MM: f64 = 5.0;
+
+/// The default most matching-and-repair rounds of an assignment.
+pub const DEFAULT_MAX_ROUNDS: usize = 12;
+
+/// The default number of rounds in a row without a better outcome after
+/// which the rounds stop.
+pub const DEFAULT_PATIENCE_ROUNDS: usize = 2;
+
+/// What one conflict adds to a robot-target pair's cost in later rounds (s).
+pub const CONFLICT_PENALTY_S: f64 = 5.0;
 
 /// How to pick targets for robots.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -109,6 +130,11 @@ pub struct AssignmentOptions {
     pub envelope_mm: f64,
     /// Reachability options (the disabled-robot side constraint).
     pub reach: ReachOptions,
+    /// The most matching-and-repair rounds (at least 1): more rounds can win
+    /// back targets lost to conflicts, each costs one matching.
+    pub max_rounds: usize,
+    /// Rounds in a row without a better outcome after which the rounds stop.
+    pub patience_rounds: usize,
 }
 
 impl Default for AssignmentOptions {
@@ -118,6 +144,8 @@ impl Default for AssignmentOptions {
             park: Park::Fold,
             envelope_mm: DEFAULT_ENVELOPE_MM,
             reach: ReachOptions::default(),
+            max_rounds: DEFAULT_MAX_ROUNDS,
+            patience_rounds: DEFAULT_PATIENCE_ROUNDS,
         }
     }
 }
@@ -193,6 +221,9 @@ pub struct Assignment {
     pub components: usize,
     /// Robots in the largest component.
     pub largest_component: usize,
+    /// Matching-and-repair rounds run (1 when the first matching had no
+    /// conflict).
+    pub repair_rounds: usize,
 }
 
 impl Assignment {
@@ -216,7 +247,12 @@ pub fn effort_s(geometry: &RobotGeometry, from: JointAngles, to: JointAngles) ->
 pub(crate) struct Candidate {
     pub target: usize,
     pub reaches: Vec<Reach>,
+    /// The robot's pose for each reach.
+    pub poses: Vec<Pose>,
     pub effort_s: f64,
+    /// Added to the effort in the strategies' costs (s): this pair took
+    /// part in conflicts in earlier rounds.
+    pub penalty_s: f64,
 }
 
 /// Everything the strategies and the repair share.
@@ -240,13 +276,69 @@ pub fn assign(
 ) -> Result<Assignment, AssignmentError> {
     validate(plane, start, targets, options)?;
     let reach = Reachability::compute(plane, start, targets, &options.reach);
-    let problem = Problem::new(plane, start, targets, options, &reach);
-    let (choice, components, largest_component) = match options.strategy {
-        Strategy::Optimal => heuristics::optimal(&problem),
-        Strategy::Nearest => (heuristics::nearest(&problem), 0, 0),
-        Strategy::MaxDistribution => (heuristics::max_distribution(&problem), 0, 0),
+    let mut problem = Problem::new(plane, start, targets, options, &reach);
+    // Rounds: match, repair, and make every robot-target pair that took part
+    // in a conflict dearer, so that the next matching prefers other ways to
+    // keep the same count. The count term stays dominant, so a penalty never
+    // costs a target by itself; the cap bounds the time.
+    let mut rounds = 0;
+    let mut best = None;
+    let mut stale = 0;
+    let (outcome, components, largest_component) = loop {
+        rounds += 1;
+        let (choice, components, largest) = match options.strategy {
+            Strategy::Optimal => heuristics::optimal(&problem),
+            Strategy::Nearest => (heuristics::nearest(&problem), 0, 0),
+            Strategy::MaxDistribution => (heuristics::max_distribution(&problem), 0, 0),
+        };
+        let outcome = repair::repair(&problem, choice);
+        let struck = outcome.struck.clone();
+        // Keep the best round: most targets, then priority, then least effort.
+        let better = match &best {
+            None => true,
+            Some((b, _, _)) => outcome.value(targets) > repair::Outcome::value(b, targets),
+        };
+        let lost = outcome.lost;
+        if better {
+            best = Some((outcome, components, largest));
+            stale = 0;
+        } else {
+            stale += 1;
+        }
+        if lost == 0 || rounds >= options.max_rounds || stale >= options.patience_rounds {
+            break best.expect("one round ran");
+        }
+        for &(i, t) in &struck {
+            for c in problem.candidates[i].iter_mut().filter(|c| c.target == t) {
+                c.penalty_s += CONFLICT_PENALTY_S;
+            }
+        }
     };
-    let (robots, given_up) = repair::repair(&problem, choice);
+    let robots = outcome.robots;
+    let mut has_robot = vec![false; targets.len()];
+    for t in robots.iter().filter_map(|r| r.target) {
+        has_robot[t] = true;
+    }
+    // Every target the matching had and no robot has in the end, with the
+    // conflict that took it, or as displaced by the moves around one.
+    let given_up: Vec<GivenUp> = outcome
+        .matched
+        .iter()
+        .filter(|&&(_, t)| !has_robot[t])
+        .map(|&(i, t)| {
+            outcome
+                .given_up
+                .iter()
+                .find(|g| g.target == t)
+                .copied()
+                .unwrap_or(GivenUp {
+                    target: t,
+                    target_id: targets[t].id,
+                    robot: plane.robots[i].id,
+                    conflict: Conflict::Displaced,
+                })
+        })
+        .collect();
     let assigned = robots.iter().filter(|r| r.target.is_some()).count();
     Ok(Assignment {
         strategy: options.strategy,
@@ -263,6 +355,7 @@ pub fn assign(
         orphans: reach.orphans,
         components,
         largest_component,
+        repair_rounds: rounds,
     })
 }
 
@@ -322,7 +415,9 @@ impl<'a> Problem<'a> {
                 candidates[i].push(Candidate {
                     target: t,
                     effort_s: cost(&reaches[0]),
+                    poses: reaches.iter().map(|r| plane.pose(i, r.angles)).collect(),
                     reaches,
+                    penalty_s: 0.0,
                 });
             }
         }

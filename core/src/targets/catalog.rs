@@ -11,6 +11,8 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::{Field, Target};
+use crate::focal_plane::{Configuration, FocalPlane};
+use crate::reachability::{ReachOptions, Reachability};
 use crate::table::{self, NumberProblem};
 
 /// One catalog row.
@@ -202,9 +204,31 @@ impl Catalog {
         Ok(Self { entries })
     }
 
+    /// The catalog's rows that some working robot of `plane` can reach
+    /// (disabled robots standing at their `start` angles), projected onto the
+    /// focal plane, with how many rows were dropped and why.
+    pub fn reachable_targets(
+        &self,
+        field: &Field,
+        plane: &FocalPlane,
+        start: &Configuration,
+        options: &ReachOptions,
+    ) -> (Vec<Target>, CatalogReport) {
+        let (inside, mut report) = self.project(field);
+        let reach = Reachability::compute(plane, start, &inside, options);
+        let kept: Vec<Target> = inside
+            .iter()
+            .zip(&reach.per_target)
+            .filter(|(_, r)| !r.is_empty())
+            .map(|(t, _)| *t)
+            .collect();
+        report.unreachable = inside.len() - kept.len();
+        report.kept = kept.len();
+        (kept, report)
+    }
+
     /// The catalog's rows inside the field, projected onto the focal plane,
-    /// and how many fell outside. Reachability is the caller's second filter
-    /// ([`crate::reachability::Reachability::keep_reachable`]).
+    /// and how many fell outside.
     pub fn project(&self, field: &Field) -> (Vec<Target>, CatalogReport) {
         let mut report = CatalogReport {
             rows: self.entries.len(),
