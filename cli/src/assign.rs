@@ -63,6 +63,9 @@ pub struct Args {
     /// Stop the rounds after this many in a row without a better outcome.
     #[arg(long, default_value_t = csa_core::assignment::DEFAULT_PATIENCE_ROUNDS)]
     patience: usize,
+    /// Run this many scenarios (seeds SEED, SEED+1, ...) and print a summary.
+    #[arg(long, default_value_t = 1)]
+    trials: u64,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -101,7 +104,10 @@ pub fn run(args: &Args) -> Result<(), String> {
         max_rounds: args.rounds.max(1),
         patience_rounds: args.patience.max(1),
     };
-    let (start, targets, source) = targets(args, &plane, &reach)?;
+    if args.trials > 1 {
+        return run_trials(args, &plane, &reach, &options);
+    }
+    let (start, targets, source) = targets(args, args.seed, &plane, &reach)?;
     let a = assign(&plane, &start, &targets, &options).map_err(|e| e.to_string())?;
     let collisions = plane.collisions(&a.final_configuration()).len();
     if args.json {
@@ -153,8 +159,71 @@ pub fn run(args: &Args) -> Result<(), String> {
     Ok(())
 }
 
+/// Many scenarios: how often the assignment is complete, how many targets it
+/// keeps, how long it takes (wall clock, this machine, one thread).
+fn run_trials(
+    args: &Args,
+    plane: &FocalPlane,
+    reach: &ReachOptions,
+    options: &AssignmentOptions,
+) -> Result<(), String> {
+    if args.targets.starts_with("catalog:") {
+        return Err("--trials draws scenarios; it does not apply to a catalog".into());
+    }
+    let (mut complete, mut kept, mut wanted, mut collisions) = (0u64, 0usize, 0usize, 0usize);
+    let (mut total_ms, mut max_ms, mut effort) = (0.0f64, 0.0f64, 0.0f64);
+    for seed in args.seed..args.seed + args.trials {
+        let (start, targets, _) = targets(args, seed, plane, reach)?;
+        let clock = std::time::Instant::now();
+        let a =
+            assign(plane, &start, &targets, options).map_err(|e| format!("seed {seed}: {e}"))?;
+        let ms = clock.elapsed().as_secs_f64() * 1e3;
+        total_ms += ms;
+        max_ms = max_ms.max(ms);
+        collisions += plane.collisions(&a.final_configuration()).len();
+        complete += u64::from(a.assigned == targets.len());
+        kept += a.assigned;
+        wanted += targets.len();
+        effort += a.total_effort_s;
+    }
+    let n = args.trials as f64;
+    let summary = json!({
+        "trials": args.trials,
+        "robots": plane.len(),
+        "strategy": options.strategy.as_str(),
+        "targets": args.targets,
+        "complete": complete,
+        "targets_kept": kept,
+        "targets_wanted": wanted,
+        "collisions": collisions,
+        "mean_effort_s": effort / n,
+        "mean_ms": total_ms / n,
+        "max_ms": max_ms,
+    });
+    if args.json {
+        println!("{summary}");
+    } else {
+        println!(
+            "{} scenarios of {} robots ({}, {}): {} complete, {} of {} targets kept, {} collisions; mean effort {:.1} s; {:.2} ms mean, {:.2} ms max per assignment",
+            args.trials,
+            plane.len(),
+            args.targets,
+            options.strategy.as_str(),
+            complete,
+            kept,
+            wanted,
+            collisions,
+            effort / n,
+            total_ms / n,
+            max_ms
+        );
+    }
+    Ok(())
+}
+
 fn targets(
     args: &Args,
+    seed: u64,
     plane: &FocalPlane,
     reach: &ReachOptions,
 ) -> Result<(Configuration, Vec<Target>, serde_json::Value), String> {
@@ -212,12 +281,12 @@ fn targets(
         distribution,
         start,
         envelope_mm: args.envelope,
-        ..ScenarioSpec::uniform(plane, args.seed)
+        ..ScenarioSpec::uniform(plane, seed)
     };
     let s = Scenario::generate(plane, &spec).map_err(|e| e.to_string())?;
     let source = json!({
         "kind": args.targets,
-        "seed": args.seed,
+        "seed": seed,
         "draws": s.draws,
         "rejected_draws": s.rejected_draws,
         "fingerprint": format!("{:016x}", s.fingerprint()),

@@ -22,6 +22,7 @@ use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 use crate::collision::{Capsule, Circle, DEFAULT_FIDUCIAL_RADIUS_MM};
+use crate::grid::Grid;
 use crate::kinematics::Pose;
 use crate::layout::{Layout, Site, SiteKind};
 use crate::robot::{JointAngles, RobotGeometry};
@@ -404,45 +405,6 @@ impl FocalPlane {
                 .map(move |&fiducial| Contact::Fiducial { robot, fiducial })
         });
         robots.chain(fiducials).collect()
-    }
-}
-
-/// A uniform grid over points: finds every point within one cell size of a
-/// query in time proportional to the points near it.
-///
-/// Written here rather than taken from a spatial-index crate: a hash of cells
-/// is a dozen lines, has no dependency to build for Wasm, and is as fast as
-/// needed for the regular densities of a focal plane.
-#[derive(Clone, Debug)]
-struct Grid {
-    cell_mm: f64,
-    cells: HashMap<(i64, i64), Vec<usize>>,
-}
-
-impl Grid {
-    /// A grid of cells `cell_mm` wide (mm) over `points`.
-    fn new(points: &[DVec2], cell_mm: f64) -> Self {
-        let mut cells: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
-        for (i, &p) in points.iter().enumerate() {
-            cells.entry(Self::cell(p, cell_mm)).or_default().push(i);
-        }
-        Self { cell_mm, cells }
-    }
-
-    fn cell(p: DVec2, cell_mm: f64) -> (i64, i64) {
-        (
-            (p.x / cell_mm).floor() as i64,
-            (p.y / cell_mm).floor() as i64,
-        )
-    }
-
-    /// Indices of the points in the 3 x 3 cells around `p`: a superset of
-    /// those within one cell size.
-    fn near(&self, p: DVec2) -> impl Iterator<Item = usize> + '_ {
-        let (cx, cy) = Self::cell(p, self.cell_mm);
-        (-1..=1)
-            .flat_map(move |dx| (-1..=1).map(move |dy| (cx + dx, cy + dy)))
-            .flat_map(move |c| self.cells.get(&c).into_iter().flatten().copied())
     }
 }
 

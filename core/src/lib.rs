@@ -26,6 +26,7 @@
 pub mod assignment;
 pub mod collision;
 pub mod focal_plane;
+mod grid;
 pub mod kinematics;
 pub mod layout;
 pub mod reachability;

@@ -294,16 +294,20 @@ pub fn assign(
         let outcome = repair::repair(&problem, choice);
         let struck = outcome.struck.clone();
         // Keep the best round: most targets, then priority, then least effort.
-        let better = match &best {
-            None => true,
-            Some((b, _, _)) => outcome.value(targets) > repair::Outcome::value(b, targets),
-        };
+        let (value, before) = (
+            outcome.value(targets),
+            best.as_ref()
+                .map(|(b, _, _): &(repair::Outcome, usize, usize)| b.value(targets)),
+        );
+        // Patience counts rounds that won no target or priority; a round that
+        // only saves effort is kept but does not buy more rounds.
+        match before {
+            Some(b) if (value.0, value.1) <= (b.0, b.1) => stale += 1,
+            _ => stale = 0,
+        }
         let lost = outcome.lost;
-        if better {
+        if before.is_none_or(|b| value > b) {
             best = Some((outcome, components, largest));
-            stale = 0;
-        } else {
-            stale += 1;
         }
         if lost == 0 || rounds >= options.max_rounds || stale >= options.patience_rounds {
             break best.expect("one round ran");

@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::{Layout, Site, SiteKind};
+use crate::grid::Grid;
 use crate::table::{self, NumberProblem};
 
 /// The columns of a layout file.
@@ -249,36 +250,39 @@ fn parse_site(record: &::csv::StringRecord, columns: &[usize; 4]) -> Result<Site
 }
 
 /// Rejects the first site (in file order) closer than `min_mm` to an earlier
-/// one. A uniform grid of `min_mm` cells keeps this linear in the number of
-/// sites, which matters for 20,000-robot planes.
+/// one. A grid of `min_mm` cells keeps this linear in the number of sites,
+/// which matters for 20,000-robot planes.
 fn check_spacing(sites: &[Site], lines: &[u64], min_mm: f64) -> Result<(), LayoutError> {
     if min_mm.is_nan() || min_mm <= 0.0 {
         return Ok(());
     }
-    let cell_of = |p: DVec2| ((p.x / min_mm).floor() as i64, (p.y / min_mm).floor() as i64);
-    let mut grid: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
+    let points: Vec<DVec2> = sites.iter().map(|s| s.pos).collect();
+    let grid = Grid::new(&points, min_mm);
     for (i, site) in sites.iter().enumerate() {
-        let (cx, cy) = cell_of(site.pos);
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for &j in grid.get(&(cx + dx, cy + dy)).into_iter().flatten() {
-                    let distance_mm = site.pos.distance(sites[j].pos);
-                    if distance_mm < min_mm {
-                        return Err(error(
-                            lines[i],
-                            LayoutErrorKind::TooClose {
-                                id: site.id,
-                                other_id: sites[j].id,
-                                other_line: lines[j],
-                                distance_mm,
-                                min_mm,
-                            },
-                        ));
-                    }
-                }
-            }
+        // The nearest of the earlier sites that are too close (the earliest
+        // among equals), so the message does not depend on the grid.
+        let closest_earlier = grid
+            .near(site.pos)
+            .filter(|&j| j < i && site.pos.distance(sites[j].pos) < min_mm)
+            .min_by(|&a, &b| {
+                let (da, db) = (
+                    site.pos.distance(sites[a].pos),
+                    site.pos.distance(sites[b].pos),
+                );
+                da.total_cmp(&db).then(a.cmp(&b))
+            });
+        if let Some(j) = closest_earlier {
+            return Err(error(
+                lines[i],
+                LayoutErrorKind::TooClose {
+                    id: site.id,
+                    other_id: sites[j].id,
+                    other_line: lines[j],
+                    distance_mm: site.pos.distance(sites[j].pos),
+                    min_mm,
+                },
+            ));
         }
-        grid.entry((cx, cy)).or_default().push(i);
     }
     Ok(())
 }
