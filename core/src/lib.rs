@@ -20,6 +20,9 @@
 //! - [`assignment`]: the optimal target assignment and the paper's
 //!   heuristics, with conflict repair.
 //! - [`scenario`]: reproducible experiment scenarios from a seed.
+//! - [`trajectory`]: joint paths over time and the controller's JSON.
+//! - [`verify`]: safety verification of any trajectory, independent of the
+//!   planner.
 //!
 //! Units: millimetres, degrees, seconds.
 
@@ -34,6 +37,8 @@ pub mod robot;
 pub mod scenario;
 mod table;
 pub mod targets;
+pub mod trajectory;
+pub mod verify;
 
 pub use assignment::{Assignment, AssignmentError, AssignmentOptions, Park, Strategy, assign};
 pub use collision::{Capsule, Circle, Segment};
@@ -44,3 +49,5 @@ pub use reachability::{Reach, ReachOptions, Reachability};
 pub use robot::{JointAngles, JointRange, RobotGeometry};
 pub use scenario::{Scenario, ScenarioError, ScenarioSpec, StartKind};
 pub use targets::{Catalog, Distribution, Field, PlateScale, Target};
+pub use trajectory::{JointPath, RobotTrajectory, Trajectory};
+pub use verify::{VerifyOptions, VerifyReport, Violation, verify};
