@@ -20,6 +20,8 @@
 //! - [`assignment`]: the optimal target assignment and the paper's
 //!   heuristics, with conflict repair.
 //! - [`scenario`]: reproducible experiment scenarios from a seed.
+//! - [`planner`]: coordination by cooperative artificial potential fields
+//!   (eqs. 2-3), direct or two-phase (section 3.2).
 //! - [`trajectory`]: joint paths over time and the controller's JSON.
 //! - [`verify`]: safety verification of any trajectory, independent of the
 //!   planner.
@@ -32,6 +34,7 @@ pub mod focal_plane;
 mod grid;
 pub mod kinematics;
 pub mod layout;
+pub mod planner;
 pub mod reachability;
 pub mod robot;
 pub mod scenario;
@@ -45,6 +48,7 @@ pub use collision::{Capsule, Circle, Segment};
 pub use focal_plane::{Clearance, Configuration, Contact, Fiducial, FocalPlane, Robot};
 pub use kinematics::{Branch, IkError, Pose};
 pub use layout::{Layout, LayoutError, LayoutErrorKind, ParseOptions, Site, SiteKind};
+pub use planner::{CapfParams, Coordination, Outcome, Plan, PlanError, plan};
 pub use reachability::{Reach, ReachOptions, Reachability};
 pub use robot::{JointAngles, JointRange, RobotGeometry};
 pub use scenario::{Scenario, ScenarioError, ScenarioSpec, StartKind};

@@ -1,0 +1,286 @@
+//! One coordination by cooperative artificial potential fields (the paper's
+//! eqs. 2 and 3), integrated in small sub-steps with a safety hold.
+//!
+//! Field and control law, per robot i with joint angles theta_i, target
+//! angles theta_iT and neighbourhood N_i (see `docs/algorithm.md`):
+//!
+//! - attraction, in joint space: `-(l1 + l3 |N_i|) k (theta_i - theta_iT)`
+//!   (deg/s). The cooperative term's gradient in robot i's own joints is the
+//!   global sum's: its own attraction weighted by `l1 + l3 |N_i|`.
+//! - repulsion between second-arm capsules: with `r` the distance between the
+//!   two collision segments, `v = l2 min(0, f)^2`,
+//!   `f = (r^2 - D^2) / (r^2 - d^2)` (the squared form: zero beyond D, C1 at D,
+//!   unbounded as r approaches d); its gradient at the closest point of robot
+//!   i's segment, mapped to joint rates by that point's Jacobian transposed.
+//! - each joint saturated at its speed and kept inside its range.
+//!
+//! Safety hold: a robot's sub-step is taken only if its capsule then keeps
+//! at least `hold_margin_mm` from every robot it can touch (as they stand
+//! after the robots before it moved) and from every fiducial; otherwise it
+//! holds still for that sub-step. A sub-step moves no arm point more than
+//! the margin, so the motion between sub-steps cannot close the gap either;
+//! the independent verifier confirms every plan.
+
+use glam::DVec2;
+
+use super::{CapfParams, RobotOutcome};
+use crate::collision::{Capsule, Segment, point_segment_distance};
+use crate::focal_plane::FocalPlane;
+use crate::robot::JointAngles;
+use crate::trajectory::{JointPath, RobotTrajectory};
+
+/// What one coordination produced.
+pub(crate) struct Run {
+    /// Each robot's path, sampled at every sub-step (plane order).
+    pub paths: Vec<RobotTrajectory>,
+    /// Each robot's arrival.
+    pub outcomes: Vec<RobotOutcome>,
+    /// When the last robot arrived or the run stopped (s).
+    pub end_s: f64,
+    /// How many times a robot yielded (the deadlock fallback).
+    #[allow(dead_code)] // Reported once the planner's outcome carries the fallback.
+    pub yields: usize,
+}
+
+/// How long a yielding robot retracts before it heads for its target again (s).
+const YIELD_S: f64 = 2.0;
+
+fn perp(v: DVec2) -> DVec2 {
+    DVec2::new(-v.y, v.x)
+}
+
+/// The closest points of two segments (a point of each).
+fn closest_points(s: Segment, t: Segment) -> (DVec2, DVec2) {
+    // Candidates: each endpoint against the other segment; a proper crossing
+    // has distance 0 and is handled by the caller's barrier anyway.
+    let project = |p: DVec2, seg: Segment| {
+        let ab = seg.b - seg.a;
+        let len2 = ab.length_squared();
+        let u = if len2 > 0.0 {
+            ((p - seg.a).dot(ab) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        seg.a + u * ab
+    };
+    let candidates = [
+        (s.a, project(s.a, t)),
+        (s.b, project(s.b, t)),
+        (project(t.a, s), t.a),
+        (project(t.b, s), t.b),
+    ];
+    candidates
+        .into_iter()
+        .min_by(|x, y| {
+            x.0.distance_squared(x.1)
+                .total_cmp(&y.0.distance_squared(y.1))
+        })
+        .expect("four candidates")
+}
+
+/// Simulates the coordination of every working robot from `start` to
+/// `targets` (plane order; disabled robots hold their start angles).
+pub(crate) fn run(
+    plane: &FocalPlane,
+    start: &[JointAngles],
+    targets: &[JointAngles],
+    p: &CapfParams,
+) -> Run {
+    let g = &plane.geometry;
+    let n = plane.len();
+    let dt = p.time_step_s / p.sub_steps as f64;
+    let mut angles = start.to_vec();
+    let mut paths: Vec<RobotTrajectory> = plane
+        .robots
+        .iter()
+        .zip(start)
+        .map(|(r, a)| RobotTrajectory {
+            robot: r.id,
+            alpha: JointPath {
+                points: vec![(0.0, a.alpha)],
+            },
+            beta: JointPath {
+                points: vec![(0.0, a.beta)],
+            },
+        })
+        .collect();
+    let mut outcomes: Vec<RobotOutcome> = (0..n)
+        .map(|i| RobotOutcome {
+            robot: plane.robots[i].id,
+            arrived: !plane.robots[i].enabled || angles[i] == targets[i],
+            arrival_s: 0.0,
+            oscillations: 0,
+            path_deg: 0.0,
+        })
+        .collect();
+    let mut last_rate = vec![(0.0f64, 0.0f64); n];
+    let mut capsules: Vec<Capsule> = (0..n).map(|i| plane.capsule(i, angles[i])).collect();
+    let (d_env, d_safe) = (p.envelope_mm, p.safety_mm);
+    let steps = (p.max_time_s / dt).ceil() as usize;
+    let mut t = 0.0;
+    let mut held = vec![0usize; n];
+    let mut yield_until = vec![f64::NEG_INFINITY; n];
+    let mut yields_count = 0usize;
+    let yields = &mut yields_count;
+    for _ in 0..steps {
+        if outcomes.iter().all(|o| o.arrived) {
+            break;
+        }
+        t += dt;
+        // Rates from the field, all robots seeing the same configuration.
+        let rates: Vec<(f64, f64)> = (0..n)
+            .map(|i| {
+                if !plane.robots[i].enabled {
+                    return (0.0, 0.0);
+                }
+                // A yielding robot heads for its retracted pose (beta folded)
+                // instead of its target, making room for the robot it blocks.
+                let goal = if yield_until[i] > t {
+                    JointAngles::new(angles[i].alpha, JointAngles::FOLDED.beta)
+                } else {
+                    targets[i]
+                };
+                let weight = p.l1 + p.l3 * plane.adjacent(i).len() as f64;
+                let (mut ra, mut rb) = (
+                    -weight * p.gain * (angles[i].alpha - goal.alpha),
+                    -weight * p.gain * (angles[i].beta - goal.beta),
+                );
+                let base = plane.robots[i].base;
+                let pose = plane.pose(i, angles[i]);
+                for &k in plane.neighbours(i) {
+                    let (pi, pk) = closest_points(capsules[i].segment, capsules[k].segment);
+                    let r2 = pi.distance_squared(pk);
+                    if r2 >= d_env * d_env {
+                        continue;
+                    }
+                    // Inside the safety radius the barrier is infinite: push
+                    // with the largest finite value just outside it.
+                    let r2 = r2.max(d_safe * d_safe * 1.0001);
+                    let f = (r2 - d_env * d_env) / (r2 - d_safe * d_safe);
+                    let df = (d_env * d_env - d_safe * d_safe) / (r2 - d_safe * d_safe).powi(2);
+                    let grad = p.l2 * 2.0 * f * df * 2.0 * (pi - pk);
+                    // Jacobian of the point pi (mm per degree).
+                    let ja = perp(pi - base) * 1f64.to_radians();
+                    let jb = perp(pi - pose.elbow) * 1f64.to_radians();
+                    ra -= p.gain * ja.dot(grad);
+                    rb -= p.gain * jb.dot(grad);
+                }
+                (
+                    ra.clamp(-g.alpha_speed_dps, g.alpha_speed_dps),
+                    rb.clamp(-g.beta_speed_dps, g.beta_speed_dps),
+                )
+            })
+            .collect();
+        for i in 0..n {
+            if !plane.robots[i].enabled {
+                continue;
+            }
+            let (ra, rb) = rates[i];
+            if ra == 0.0 && rb == 0.0 {
+                continue;
+            }
+            let next = JointAngles::new(
+                (angles[i].alpha + ra * dt).clamp(g.alpha_range.min_deg, g.alpha_range.max_deg),
+                (angles[i].beta + rb * dt).clamp(g.beta_range.min_deg, g.beta_range.max_deg),
+            );
+            let capsule = plane.capsule(i, next);
+            let blocker = plane
+                .neighbours(i)
+                .iter()
+                .copied()
+                .find(|&k| capsule.clearance(&capsules[k]) < p.hold_margin_mm);
+            let safe = blocker.is_none()
+                && plane.fiducials_near(i).iter().all(|&f| {
+                    point_segment_distance(plane.fiducials[f].circle.centre, capsule.segment)
+                        - capsule.radius_mm
+                        - plane.fiducials[f].circle.radius_mm
+                        >= p.hold_margin_mm
+                });
+            let (ra, rb, next) = if safe {
+                (ra, rb, next)
+            } else {
+                (0.0, 0.0, angles[i])
+            };
+            // Deadlock fallback: held too long by a robot of higher priority
+            // (lower index), a robot yields for a while.
+            if safe {
+                held[i] = 0;
+            } else {
+                held[i] += 1;
+                if let Some(k) = blocker
+                    && held[i] >= p.sub_steps as usize * 2
+                    && (k < i || held[k] > 0 && held[i] >= p.sub_steps as usize * 4)
+                {
+                    yield_until[i] = t + YIELD_S;
+                    held[i] = 0;
+                    *yields += 1;
+                }
+            }
+            let o = &mut outcomes[i];
+            o.path_deg += (next.alpha - angles[i].alpha).abs() + (next.beta - angles[i].beta).abs();
+            let flips = |old: f64, new: f64| old * new < 0.0 && old.abs().min(new.abs()) > 1e-3;
+            o.oscillations +=
+                usize::from(flips(last_rate[i].0, ra)) + usize::from(flips(last_rate[i].1, rb));
+            if ra != 0.0 {
+                last_rate[i].0 = ra;
+            }
+            if rb != 0.0 {
+                last_rate[i].1 = rb;
+            }
+            angles[i] = next;
+            capsules[i] = capsule;
+            paths[i].alpha.points.push((t, next.alpha));
+            paths[i].beta.points.push((t, next.beta));
+            let close = (next.alpha - targets[i].alpha).abs() < p.arrival_tolerance_deg
+                && (next.beta - targets[i].beta).abs() < p.arrival_tolerance_deg;
+            if close && !o.arrived {
+                o.arrival_s = t;
+            }
+            o.arrived = close;
+        }
+    }
+    for path in &mut paths {
+        simplify(&mut path.alpha);
+        simplify(&mut path.beta);
+    }
+    let end_s = outcomes
+        .iter()
+        .map(|o| o.arrival_s)
+        .fold(0.0, f64::max)
+        .max(if outcomes.iter().all(|o| o.arrived) {
+            0.0
+        } else {
+            t
+        });
+    Run {
+        paths,
+        outcomes,
+        end_s,
+        yields: yields_count,
+    }
+}
+
+/// Drops the points where a path's speed does not change (within 1e-9
+/// deg/s): the motion between the kept points is the same line.
+fn simplify(path: &mut JointPath) {
+    let p = &path.points;
+    if p.len() <= 2 {
+        return;
+    }
+    let mut kept = vec![p[0]];
+    for k in 1..p.len() - 1 {
+        let prev = *kept.last().expect("first kept");
+        let (a, b) = (p[k], p[k + 1]);
+        let v1 = (a.1 - prev.1) / (a.0 - prev.0);
+        let v2 = (b.1 - a.1) / (b.0 - a.0);
+        if (v1 - v2).abs() > 1e-9 {
+            kept.push(a);
+        }
+    }
+    kept.push(p[p.len() - 1]);
+    // A robot that never moved after its start keeps one point.
+    if kept.len() == 2 && kept[0].1 == kept[1].1 {
+        kept.truncate(1);
+    }
+    path.points = kept;
+}

@@ -1,0 +1,336 @@
+//! The planner: coordination of every robot from its start angles to its
+//! assigned target angles by cooperative artificial potential fields
+//! ([`capf`]), directly or in two phases (the paper's section 3.2), with the
+//! independent safety verification of the result.
+//!
+//! **A first cut, not yet the paper's CSA** (issue 4 is open): the field,
+//! the safety hold and a simple yielding fallback are here and every plan is
+//! verified, but on the bench only 3 to 9 of the 19 robots arrive in the
+//! first three scenarios (`cargo test -p csa-core --test planner --
+//! --nocapture`). Still
+//! to come: the completeness condition per neighbourhood, the
+//! parameter-modification rounds, a fallback that resolves deadlocks, and
+//! the paper's results.
+
+mod capf;
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::focal_plane::{Configuration, FocalPlane};
+use crate::robot::JointAngles;
+use crate::trajectory::{JointPath, RobotTrajectory, Trajectory};
+use crate::verify::{VerifyOptions, VerifyReport, verify};
+
+/// The CAPF's parameters (the paper's lambda_1..3, D and d, its Table 1
+/// steps), with the integration's own.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CapfParams {
+    /// Attractive weight lambda_1.
+    pub l1: f64,
+    /// Repulsive weight lambda_2.
+    pub l2: f64,
+    /// Cooperative attractive weight lambda_3.
+    pub l3: f64,
+    /// Collision-avoidance envelope D between second-arm segments (mm).
+    pub envelope_mm: f64,
+    /// Safety radius d between second-arm segments (mm): twice the buffer
+    /// means touching capsules.
+    pub safety_mm: f64,
+    /// Gain from the field to joint speed (1/s).
+    pub gain: f64,
+    /// Output time step (s), the paper's 0.25.
+    pub time_step_s: f64,
+    /// Integration sub-steps per time step.
+    pub sub_steps: u32,
+    /// A robot holds still rather than come closer than this (mm).
+    pub hold_margin_mm: f64,
+    /// A robot has arrived within this of its target angles (deg); the
+    /// paper's rotational step is 0.1.
+    pub arrival_tolerance_deg: f64,
+    /// The longest coordination simulated (s).
+    pub max_time_s: f64,
+}
+
+impl Default for CapfParams {
+    fn default() -> Self {
+        Self {
+            l1: 1.0,
+            l2: 1.0,
+            l3: 0.1,
+            envelope_mm: 7.0,
+            safety_mm: 4.0,
+            gain: 4.0,
+            time_step_s: 0.25,
+            sub_steps: 10,
+            hold_margin_mm: 0.5,
+            arrival_tolerance_deg: 0.01,
+            max_time_s: 120.0,
+        }
+    }
+}
+
+/// Direct or two-phase coordination (section 3.2).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Coordination {
+    /// Straight from the start configuration to the targets.
+    #[default]
+    Direct,
+    /// Every robot folds first (alpha 0, beta 180), then goes to its target.
+    TwoPhase,
+}
+
+/// Why a plan could not be made.
+#[derive(Clone, Debug, PartialEq, Error, Serialize, Deserialize)]
+pub enum PlanError {
+    /// A parameter is unusable.
+    #[error("bad parameter: {0}")]
+    Parameter(String),
+    /// Start or target angles do not have one entry per robot.
+    #[error("{what} has {found} robots, the plane {expected}")]
+    Length {
+        /// Which input.
+        what: String,
+        /// Robots on the plane.
+        expected: usize,
+        /// Entries given.
+        found: usize,
+    },
+    /// An angle is not finite or outside its joint range.
+    #[error(
+        "robot {robot}: {what} angles alpha {alpha} beta {beta} deg are not finite or outside the joint ranges"
+    )]
+    Angles {
+        /// Positioner id.
+        robot: u32,
+        /// `start` or `target`.
+        what: String,
+        /// Alpha (deg).
+        alpha: f64,
+        /// Beta (deg).
+        beta: f64,
+    },
+    /// The start or target configuration collides.
+    #[error("the {what} configuration collides: {contact}")]
+    Collides {
+        /// `start` or `target`.
+        what: String,
+        /// Where.
+        contact: String,
+    },
+}
+
+impl CapfParams {
+    /// Why the parameters cannot be used, if they cannot.
+    pub fn validate(&self) -> Result<(), PlanError> {
+        let positive = [
+            ("l1", self.l1),
+            ("envelope_mm", self.envelope_mm),
+            ("safety_mm", self.safety_mm),
+            ("gain", self.gain),
+            ("time_step_s", self.time_step_s),
+            ("max_time_s", self.max_time_s),
+            ("arrival_tolerance_deg", self.arrival_tolerance_deg),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(PlanError::Parameter(format!(
+                    "{name} must be a positive number, got {v}"
+                )));
+            }
+        }
+        for (name, v) in [
+            ("l2", self.l2),
+            ("l3", self.l3),
+            ("hold_margin_mm", self.hold_margin_mm),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(PlanError::Parameter(format!(
+                    "{name} must be zero or more, got {v}"
+                )));
+            }
+        }
+        if self.safety_mm >= self.envelope_mm {
+            return Err(PlanError::Parameter(format!(
+                "the safety radius d = {} mm must be smaller than the envelope D = {} mm",
+                self.safety_mm, self.envelope_mm
+            )));
+        }
+        if self.sub_steps == 0 {
+            return Err(PlanError::Parameter("sub_steps must be at least 1".into()));
+        }
+        Ok(())
+    }
+}
+
+/// One robot's result.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RobotOutcome {
+    /// Positioner id.
+    pub robot: u32,
+    /// Whether it reached its target.
+    pub arrived: bool,
+    /// When (s).
+    pub arrival_s: f64,
+    /// Joint-velocity reversals.
+    pub oscillations: usize,
+    /// Joint travel, both joints (deg).
+    pub path_deg: f64,
+}
+
+/// The whole plan's result.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Outcome {
+    /// Every robot arrived.
+    pub complete: bool,
+    /// Robots that arrived (disabled ones count as arrived where they stand).
+    pub arrived: usize,
+    /// When the last robot arrived (s).
+    pub coordination_time_s: f64,
+    /// The kinematic lower bound: the longest single-robot move at full
+    /// speed (s).
+    pub lower_bound_s: f64,
+    /// Per robot.
+    pub robots: Vec<RobotOutcome>,
+}
+
+/// A plan: the trajectory, what it achieves, and its verification.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    /// Every robot's path (robots that do not move have one point).
+    pub trajectory: Trajectory,
+    /// What it achieves.
+    pub outcome: Outcome,
+    /// The independent verification.
+    pub verification: VerifyReport,
+}
+
+/// Plans the coordination of `plane` from `start` to `targets` (both in
+/// plane order; disabled robots must keep their start angles as target).
+pub fn plan(
+    plane: &FocalPlane,
+    start: &Configuration,
+    targets: &Configuration,
+    coordination: Coordination,
+    params: &CapfParams,
+) -> Result<Plan, PlanError> {
+    params.validate()?;
+    check_configuration(plane, start, "start")?;
+    check_configuration(plane, targets, "target")?;
+    let mut targets = targets.angles.clone();
+    for (i, r) in plane.robots.iter().enumerate() {
+        if !r.enabled {
+            targets[i] = start.angles[i];
+        }
+    }
+    let (paths, outcomes, end_s) = match coordination {
+        Coordination::Direct => {
+            let run = capf::run(plane, &start.angles, &targets, params);
+            (run.paths, run.outcomes, run.end_s)
+        }
+        Coordination::TwoPhase => {
+            let folded: Vec<JointAngles> = plane
+                .robots
+                .iter()
+                .zip(&start.angles)
+                .map(|(r, &a)| if r.enabled { JointAngles::FOLDED } else { a })
+                .collect();
+            let fold = capf::run(plane, &start.angles, &folded, params);
+            let reached: Vec<JointAngles> =
+                fold.paths.iter().map(|p| p.at(f64::INFINITY)).collect();
+            let go = capf::run(plane, &reached, &targets, params);
+            let offset = fold.end_s;
+            let paths = fold
+                .paths
+                .into_iter()
+                .zip(go.paths)
+                .map(|(a, b)| RobotTrajectory {
+                    robot: a.robot,
+                    alpha: join(a.alpha, b.alpha, offset),
+                    beta: join(a.beta, b.beta, offset),
+                })
+                .collect();
+            let outcomes = fold
+                .outcomes
+                .iter()
+                .zip(go.outcomes)
+                .map(|(f, g)| RobotOutcome {
+                    robot: g.robot,
+                    arrived: f.arrived && g.arrived,
+                    arrival_s: offset + g.arrival_s,
+                    oscillations: f.oscillations + g.oscillations,
+                    path_deg: f.path_deg + g.path_deg,
+                })
+                .collect();
+            (paths, outcomes, offset + go.end_s)
+        }
+    };
+    let trajectory = Trajectory { robots: paths };
+    let verification = verify(plane, start, &trajectory, &VerifyOptions::default());
+    let g = &plane.geometry;
+    let lower_bound_s = start
+        .angles
+        .iter()
+        .zip(&targets)
+        .map(|(s, t)| {
+            ((t.alpha - s.alpha).abs() / g.alpha_speed_dps)
+                .max((t.beta - s.beta).abs() / g.beta_speed_dps)
+        })
+        .fold(0.0, f64::max);
+    let arrived = outcomes.iter().filter(|o| o.arrived).count();
+    let outcome = Outcome {
+        complete: arrived == plane.len(),
+        arrived,
+        coordination_time_s: if arrived == plane.len() {
+            outcomes.iter().map(|o| o.arrival_s).fold(0.0, f64::max)
+        } else {
+            end_s
+        },
+        lower_bound_s,
+        robots: outcomes,
+    };
+    Ok(Plan {
+        trajectory,
+        outcome,
+        verification,
+    })
+}
+
+/// `b` after `a`, its times shifted by `offset` (s).
+fn join(mut a: JointPath, b: JointPath, offset: f64) -> JointPath {
+    let last = a.points.last().copied().expect("paths have a point");
+    if offset > last.0 {
+        a.points.push((offset, last.1));
+    }
+    a.points
+        .extend(b.points.into_iter().skip(1).map(|(t, d)| (t + offset, d)));
+    a
+}
+
+fn check_configuration(plane: &FocalPlane, c: &Configuration, what: &str) -> Result<(), PlanError> {
+    if c.angles.len() != plane.len() {
+        return Err(PlanError::Length {
+            what: what.into(),
+            expected: plane.len(),
+            found: c.angles.len(),
+        });
+    }
+    for (r, a) in plane.robots.iter().zip(&c.angles) {
+        if !(a.is_finite() && plane.geometry.in_joint_ranges(*a)) {
+            return Err(PlanError::Angles {
+                robot: r.id,
+                what: what.into(),
+                alpha: a.alpha,
+                beta: a.beta,
+            });
+        }
+    }
+    if let Some(contact) = plane.collisions(c).first() {
+        return Err(PlanError::Collides {
+            what: what.into(),
+            contact: plane.describe(*contact),
+        });
+    }
+    Ok(())
+}

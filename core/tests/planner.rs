@@ -1,0 +1,168 @@
+//! The CAPF planner: single robots, a head-on swap, scenarios, bad input.
+
+#[cfg(target_arch = "wasm32")]
+use wasm_bindgen_test::wasm_bindgen_test as test;
+
+use csa_core::{
+    AssignmentOptions, CapfParams, Configuration, Coordination, FocalPlane, JointAngles, Layout,
+    PlanError, RobotGeometry, Scenario, ScenarioSpec, assign, plan,
+};
+use glam::DVec2;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+#[test]
+fn a_lone_robot_reaches_any_target_from_any_start() {
+    let plane = FocalPlane::new(&Layout::hex(1, 22.4), RobotGeometry::paper_bench());
+    let g = plane.geometry.clone();
+    let mut rng = ChaCha8Rng::seed_from_u64(31);
+    for _ in 0..40 {
+        let start = JointAngles::new(rng.random_range(0.0..360.0), rng.random_range(0.0..360.0));
+        let angle = rng.random_range(0.0..std::f64::consts::TAU);
+        let r = rng.random_range(g.min_reach_mm()..g.max_reach_mm());
+        let point = r * DVec2::new(angle.cos(), angle.sin());
+        let branch = if rng.random_bool(0.5) {
+            csa_core::Branch::Left
+        } else {
+            csa_core::Branch::Right
+        };
+        let target = g.inverse(DVec2::ZERO, point, branch).unwrap();
+        let p = plan(
+            &plane,
+            &Configuration {
+                angles: vec![start],
+            },
+            &Configuration {
+                angles: vec![target],
+            },
+            Coordination::Direct,
+            &CapfParams::default(),
+        )
+        .unwrap();
+        assert!(p.outcome.complete, "{start:?} -> {target:?}");
+        assert!(p.verification.ok, "{:?}", p.verification.violations);
+        let end = p.trajectory.robots[0].at(f64::INFINITY);
+        assert!(g.fibre(DVec2::ZERO, end).distance(point) < 0.01);
+        assert!(p.outcome.coordination_time_s <= 1.3 * p.outcome.lower_bound_s + 2.0);
+    }
+}
+
+#[test]
+fn two_robots_swapping_sides_pass_without_touching() {
+    let plane = FocalPlane::new(&Layout::hex(2, 22.4), RobotGeometry::paper_bench());
+    let g = &plane.geometry;
+    let (b1, b2) = (plane.robots[0].base, plane.robots[1].base);
+    // Each starts reaching towards the other's side and must end on its own
+    // far side: their arms have to pass each other.
+    let start = Configuration {
+        angles: vec![
+            JointAngles::new(20.0, 340.0),
+            JointAngles::new(200.0, 340.0),
+        ],
+    };
+    let targets = Configuration {
+        angles: vec![
+            g.inverse(b1, b1 + DVec2::new(-15.0, 3.0), csa_core::Branch::Left)
+                .unwrap(),
+            g.inverse(b2, b2 + DVec2::new(15.0, -3.0), csa_core::Branch::Left)
+                .unwrap(),
+        ],
+    };
+    let p = plan(
+        &plane,
+        &start,
+        &targets,
+        Coordination::Direct,
+        &CapfParams::default(),
+    )
+    .unwrap();
+    assert!(p.outcome.complete, "{:?}", p.outcome);
+    assert!(p.verification.ok, "{:?}", p.verification.violations);
+    assert!(p.verification.min_clearance_mm >= 0.0);
+}
+
+#[test]
+fn bench_scenarios_plan_safely() {
+    // The planner does not reach the paper's completeness yet (issue 4 is
+    // open): what must hold already is that nothing it returns collides.
+    let plane = FocalPlane::bench19();
+    let params = CapfParams {
+        max_time_s: 40.0,
+        ..CapfParams::default()
+    };
+    for seed in 0..3 {
+        let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
+        let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
+        for coordination in [Coordination::Direct, Coordination::TwoPhase] {
+            let p = plan(
+                &plane,
+                &s.start,
+                &a.final_configuration(),
+                coordination,
+                &params,
+            )
+            .unwrap();
+            assert!(
+                p.verification.ok,
+                "seed {seed}: {:?}",
+                p.verification.violations
+            );
+            assert!(p.verification.min_clearance_mm >= 0.0);
+            assert!(p.outcome.arrived >= 1, "seed {seed}: nobody arrived");
+            println!(
+                "seed {seed} {coordination:?}: {} of 19 arrived, {:.1} s (bound {:.1} s), min clearance {:.2} mm",
+                p.outcome.arrived,
+                p.outcome.coordination_time_s,
+                p.outcome.lower_bound_s,
+                p.verification.min_clearance_mm
+            );
+        }
+    }
+}
+
+#[test]
+fn bad_input_is_a_typed_error() {
+    let plane = FocalPlane::bench19();
+    let folded = Configuration::folded(19);
+    let params = CapfParams {
+        safety_mm: 8.0,
+        ..CapfParams::default()
+    };
+    assert!(matches!(
+        plan(&plane, &folded, &folded, Coordination::Direct, &params),
+        Err(PlanError::Parameter(m)) if m.contains("smaller than the envelope")
+    ));
+    let nan = CapfParams {
+        l1: f64::NAN,
+        ..CapfParams::default()
+    };
+    assert!(matches!(
+        plan(&plane, &folded, &folded, Coordination::Direct, &nan),
+        Err(PlanError::Parameter(_))
+    ));
+    let mut bad = folded.clone();
+    bad.angles[3] = JointAngles::new(400.0, 0.0);
+    assert!(matches!(
+        plan(
+            &plane,
+            &bad,
+            &folded,
+            Coordination::Direct,
+            &CapfParams::default()
+        ),
+        Err(PlanError::Angles { robot: 4, .. })
+    ));
+    let mut colliding = folded.clone();
+    colliding.angles[0] = JointAngles::new(0.0, 0.0);
+    colliding.angles[1] = JointAngles::new(180.0, 0.0);
+    assert!(matches!(
+        plan(
+            &plane,
+            &folded,
+            &colliding,
+            Coordination::Direct,
+            &CapfParams::default()
+        ),
+        Err(PlanError::Collides { .. })
+    ));
+}
