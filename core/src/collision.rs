@@ -95,6 +95,13 @@ pub struct Circle {
     pub radius_mm: f64,
 }
 
+/// The gap (mm) that robots at rest keep between arms, and from fiducials,
+/// beyond their collision buffers: the start of a scenario and every
+/// assigned target configuration. The planner holds a robot rather than let
+/// it come closer than this while moving, so it must be able to reach rest
+/// configurations with this gap.
+pub const REST_CLEARANCE_MM: f64 = 0.5;
+
 /// Default radius of a fixed fiducial's collision circle (mm), from the
 /// SDSS-V fiducial buffer.
 pub const DEFAULT_FIDUCIAL_RADIUS_MM: f64 = 1.5;

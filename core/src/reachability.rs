@@ -4,6 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::collision::REST_CLEARANCE_MM;
 use crate::focal_plane::{Configuration, FocalPlane};
 use crate::kinematics::Branch;
 use crate::robot::JointAngles;
@@ -114,8 +115,8 @@ fn on_a_disabled_side(plane: &FocalPlane, i: usize, target: &Target) -> bool {
     })
 }
 
-/// Whether robot `i` at `angles` clears every fiducial and every disabled
-/// robot (at its start angles).
+/// Whether robot `i` at `angles` keeps [`REST_CLEARANCE_MM`] from every
+/// fiducial and every disabled robot (at its start angles).
 pub(crate) fn clear_of_obstacles(
     plane: &FocalPlane,
     start: &Configuration,
@@ -126,10 +127,10 @@ pub(crate) fn clear_of_obstacles(
     plane
         .fiducials_near(i)
         .iter()
-        .all(|&f| capsule.clearance_to_circle(&plane.fiducials[f].circle) >= 0.0)
+        .all(|&f| capsule.clearance_to_circle(&plane.fiducials[f].circle) >= REST_CLEARANCE_MM)
         && plane
             .neighbours(i)
             .iter()
             .filter(|&&k| !plane.robots[k].enabled)
-            .all(|&k| capsule.clearance(&plane.capsule(k, start.angles[k])) >= 0.0)
+            .all(|&k| capsule.clearance(&plane.capsule(k, start.angles[k])) >= REST_CLEARANCE_MM)
 }

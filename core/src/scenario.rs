@@ -6,8 +6,9 @@
 //! plane" and keeps the reachable ones. We draw, robot by robot in a seeded
 //! random order, points of the distribution restricted to that robot's patrol
 //! disc (the distribution used as a mask, as the paper does with its
-//! catalog), and keep the first point the robot reaches with its arm clear of
-//! fiducials, disabled robots and the robots already placed, its fibre at
+//! catalog), and keep the first point the robot reaches with its arm at least
+//! [`REST_CLEARANCE_MM`] from fiducials, disabled robots and the robots
+//! already placed, its fibre at
 //! least the envelope from its adjacent robots' fibres. Every other draw is
 //! counted as rejected. Placing each robot against all earlier ones makes the
 //! identity assignment complete and collision free by construction; the
@@ -21,6 +22,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::assignment::DEFAULT_ENVELOPE_MM;
+use crate::collision::REST_CLEARANCE_MM;
 use crate::focal_plane::{Configuration, FocalPlane};
 use crate::kinematics::Branch;
 use crate::robot::JointAngles;
@@ -252,13 +254,13 @@ fn fits(
     let fiducials_clear = plane
         .fiducials_near(i)
         .iter()
-        .all(|&f| capsule.clearance_to_circle(&plane.fiducials[f].circle) >= 0.0);
+        .all(|&f| capsule.clearance_to_circle(&plane.fiducials[f].circle) >= REST_CLEARANCE_MM);
     fiducials_clear
         && plane
             .neighbours(i)
             .iter()
             .filter(|&&k| placed[k])
-            .all(|&k| capsule.clearance(&plane.capsule(k, angles[k])) >= 0.0)
+            .all(|&k| capsule.clearance(&plane.capsule(k, angles[k])) >= REST_CLEARANCE_MM)
         && plane
             .adjacent(i)
             .iter()

@@ -106,12 +106,12 @@ fn optimal_assigns_at_least_as_many_as_the_heuristics() {
         let optimal = assign(&plane, &start, &targets, &options(Strategy::Optimal)).unwrap();
         for strategy in [Strategy::Nearest, Strategy::MaxDistribution] {
             let other = assign(&plane, &start, &targets, &options(strategy)).unwrap();
-            // Before repair the optimum has the most targets; repair gives some
-            // up, so compare what was matched: assigned plus given up.
-            let matched = |a: &csa_core::Assignment| a.assigned + a.given_up.len();
+            // The greedy strategies lose many more targets than repair does.
             assert!(
-                matched(&optimal) >= matched(&other),
-                "seed {seed} {strategy:?}"
+                optimal.assigned >= other.assigned,
+                "seed {seed} {strategy:?}: {} < {}",
+                optimal.assigned,
+                other.assigned
             );
         }
     }
@@ -144,7 +144,7 @@ fn scenario_targets_admit_a_complete_assignment() {
         }
     }
     // Measured (`cargo test -p csa-core --test assignment -- --nocapture`):
-    // 35 of these 40 end complete, 6 targets lost of 1520; the planes with
+    // 35 of these 40 end complete, 5 targets lost of 1520; the planes with
     // fiducials and disabled robots are the tight ones.
     println!("{complete} of {runs} scenarios complete, {lost} of {targets} targets lost");
     assert!(complete * 10 >= runs * 8, "{complete} of {runs} complete");
@@ -233,4 +233,4 @@ fn same_seed_same_scenario_everywhere() {
     assert_eq!(a.fingerprint(), EXPECTED_BENCH_SEED_42);
 }
 
-const EXPECTED_BENCH_SEED_42: u64 = 0xff0c_ab35_977b_ab21;
+const EXPECTED_BENCH_SEED_42: u64 = 0x735e_b80a_527b_ff51;

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::heuristics::Choice;
 use super::{Park, Problem, RobotAssignment, effort_s};
-use crate::collision::segment_distance;
+use crate::collision::{REST_CLEARANCE_MM, segment_distance};
 use crate::kinematics::Pose;
 use crate::robot::JointAngles;
 
@@ -122,7 +122,7 @@ impl State<'_, '_> {
     fn conflict_with(&self, a: usize, pose_a: &Pose, b: usize) -> Option<Conflict> {
         let plane = self.p.plane;
         let pose_b = &self.poses[b];
-        let buffers = 2.0 * plane.geometry.collision_buffer_mm;
+        let buffers = 2.0 * plane.geometry.collision_buffer_mm + REST_CLEARANCE_MM;
         if segment_distance(pose_a.segment, pose_b.segment) < buffers {
             return Some(Conflict::Collision {
                 with: plane.robots[b].id,

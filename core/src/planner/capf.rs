@@ -42,8 +42,20 @@ pub(crate) struct Run {
     pub yields: usize,
 }
 
-/// How long a yielding robot retracts before it heads for its target again (s).
-const YIELD_S: f64 = 2.0;
+/// Over how many degrees from its target a robot's repulsion fades out.
+const REPULSION_FADE_DEG: f64 = 10.0;
+
+/// A robot that has not come this much closer to its target (deg)...
+const STALL_PROGRESS_DEG: f64 = 1.0;
+/// ...for this long (s) is stalled.
+const STALL_S: f64 = 2.0;
+
+/// A yielding robot retreats to where its path was this long ago (s)...
+const RETREAT_S: f64 = 4.0;
+/// ...for at most this long (s), and once there waits `YIELD_HOLD_S` more
+/// before it heads for its target again.
+const YIELD_S: f64 = 8.0;
+const YIELD_HOLD_S: f64 = 1.0;
 
 fn perp(v: DVec2) -> DVec2 {
     DVec2::new(-v.y, v.x)
@@ -118,8 +130,10 @@ pub(crate) fn run(
     let (d_env, d_safe) = (p.envelope_mm, p.safety_mm);
     let steps = (p.max_time_s / dt).ceil() as usize;
     let mut t = 0.0;
-    let mut held = vec![0usize; n];
+    let mut best_error = vec![f64::INFINITY; n];
+    let mut last_progress = vec![0.0f64; n];
     let mut yield_until = vec![f64::NEG_INFINITY; n];
+    let mut yield_goal = start.to_vec();
     let mut yields_count = 0usize;
     let yields = &mut yields_count;
     for _ in 0..steps {
@@ -135,11 +149,17 @@ pub(crate) fn run(
                 }
                 // A yielding robot heads for its retracted pose (beta folded)
                 // instead of its target, making room for the robot it blocks.
-                let goal = if yield_until[i] > t {
-                    JointAngles::new(angles[i].alpha, JointAngles::FOLDED.beta)
-                } else {
-                    targets[i]
-                };
+                let back = yield_goal[i];
+                if yield_until[i] > t
+                    && (angles[i].alpha - back.alpha)
+                        .abs()
+                        .max((angles[i].beta - back.beta).abs())
+                        < 0.5
+                {
+                    // Back where it was: stay a last moment, then resume.
+                    yield_until[i] = yield_until[i].min(t + YIELD_HOLD_S);
+                }
+                let goal = if yield_until[i] > t { back } else { targets[i] };
                 let weight = p.l1 + p.l3 * plane.adjacent(i).len() as f64;
                 let (mut ra, mut rb) = (
                     -weight * p.gain * (angles[i].alpha - goal.alpha),
@@ -147,6 +167,14 @@ pub(crate) fn run(
                 );
                 let base = plane.robots[i].base;
                 let pose = plane.pose(i, angles[i]);
+                // Repulsion fades out over the last degrees to the target, so
+                // the target stays an equilibrium even when a neighbour's
+                // target is within the envelope (the completeness condition's
+                // Gamma(t) t = 0); the safety hold still keeps the arms apart.
+                let error = (angles[i].alpha - goal.alpha)
+                    .abs()
+                    .max((angles[i].beta - goal.beta).abs());
+                let fade = (error / REPULSION_FADE_DEG).min(1.0);
                 for &k in plane.neighbours(i) {
                     let (pi, pk) = closest_points(capsules[i].segment, capsules[k].segment);
                     let r2 = pi.distance_squared(pk);
@@ -158,7 +186,7 @@ pub(crate) fn run(
                     let r2 = r2.max(d_safe * d_safe * 1.0001);
                     let f = (r2 - d_env * d_env) / (r2 - d_safe * d_safe);
                     let df = (d_env * d_env - d_safe * d_safe) / (r2 - d_safe * d_safe).powi(2);
-                    let grad = p.l2 * 2.0 * f * df * 2.0 * (pi - pk);
+                    let grad = fade * p.l2 * 2.0 * f * df * 2.0 * (pi - pk);
                     // Jacobian of the point pi (mm per degree).
                     let ja = perp(pi - base) * 1f64.to_radians();
                     let jb = perp(pi - pose.elbow) * 1f64.to_radians();
@@ -184,11 +212,11 @@ pub(crate) fn run(
                 (angles[i].beta + rb * dt).clamp(g.beta_range.min_deg, g.beta_range.max_deg),
             );
             let capsule = plane.capsule(i, next);
-            let blocker = plane
-                .neighbours(i)
-                .iter()
-                .copied()
-                .find(|&k| capsule.clearance(&capsules[k]) < p.hold_margin_mm);
+            // Within the margin of another arm, a robot may only move away.
+            let blocker = plane.neighbours(i).iter().copied().find(|&k| {
+                let after = capsule.clearance(&capsules[k]);
+                after < p.hold_margin_mm && after < capsules[i].clearance(&capsules[k])
+            });
             let safe = blocker.is_none()
                 && plane.fiducials_near(i).iter().all(|&f| {
                     point_segment_distance(plane.fiducials[f].circle.centre, capsule.segment)
@@ -201,21 +229,6 @@ pub(crate) fn run(
             } else {
                 (0.0, 0.0, angles[i])
             };
-            // Deadlock fallback: held too long by a robot of higher priority
-            // (lower index), a robot yields for a while.
-            if safe {
-                held[i] = 0;
-            } else {
-                held[i] += 1;
-                if let Some(k) = blocker
-                    && held[i] >= p.sub_steps as usize * 2
-                    && (k < i || held[k] > 0 && held[i] >= p.sub_steps as usize * 4)
-                {
-                    yield_until[i] = t + YIELD_S;
-                    held[i] = 0;
-                    *yields += 1;
-                }
-            }
             let o = &mut outcomes[i];
             o.path_deg += (next.alpha - angles[i].alpha).abs() + (next.beta - angles[i].beta).abs();
             let flips = |old: f64, new: f64| old * new < 0.0 && old.abs().min(new.abs()) > 1e-3;
@@ -228,7 +241,9 @@ pub(crate) fn run(
                 last_rate[i].1 = rb;
             }
             angles[i] = next;
-            capsules[i] = capsule;
+            if safe {
+                capsules[i] = capsule;
+            }
             paths[i].alpha.points.push((t, next.alpha));
             paths[i].beta.points.push((t, next.beta));
             let close = (next.alpha - targets[i].alpha).abs() < p.arrival_tolerance_deg
@@ -237,6 +252,48 @@ pub(crate) fn run(
                 o.arrival_s = t;
             }
             o.arrived = close;
+        }
+        // Deadlock fallback: a robot that has not come closer to its target
+        // for STALL_S makes the lower-priority robots crowding it (higher
+        // index) retreat along their paths, or retreats itself when all of
+        // them have priority over it.
+        let crowd_mm = d_env - 2.0 * g.collision_buffer_mm;
+        for i in 0..n {
+            if !plane.robots[i].enabled || outcomes[i].arrived || yield_until[i] > t {
+                continue;
+            }
+            let error = (angles[i].alpha - targets[i].alpha)
+                .abs()
+                .max((angles[i].beta - targets[i].beta).abs());
+            if error < best_error[i] - STALL_PROGRESS_DEG {
+                best_error[i] = error;
+                last_progress[i] = t;
+                continue;
+            }
+            if t - last_progress[i] < STALL_S {
+                continue;
+            }
+            let crowding: Vec<usize> = plane
+                .neighbours(i)
+                .iter()
+                .copied()
+                .filter(|&k| {
+                    plane.robots[k].enabled && capsules[i].clearance(&capsules[k]) < crowd_mm
+                })
+                .collect();
+            let lower: Vec<usize> = crowding.iter().copied().filter(|&k| k > i).collect();
+            let yielders = if lower.is_empty() { vec![i] } else { lower };
+            for k in yielders {
+                // Retreat along its own path to where it was RETREAT_S ago.
+                let back = paths[k].at(t - RETREAT_S);
+                yield_goal[k] = back;
+                yield_until[k] = t + YIELD_S;
+                last_progress[k] = t + YIELD_S;
+                best_error[k] = f64::INFINITY;
+                *yields += 1;
+            }
+            last_progress[i] = t;
+            best_error[i] = error;
         }
     }
     for path in &mut paths {

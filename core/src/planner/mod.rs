@@ -63,7 +63,7 @@ impl Default for CapfParams {
             gain: 4.0,
             time_step_s: 0.25,
             sub_steps: 10,
-            hold_margin_mm: 0.5,
+            hold_margin_mm: crate::collision::REST_CLEARANCE_MM,
             arrival_tolerance_deg: 0.01,
             max_time_s: 120.0,
         }
