@@ -183,10 +183,34 @@ impl Scenario {
     }
 }
 
+/// How many times a configuration is drawn again, in a new random order,
+/// when a robot finds no room among the robots placed before it.
+const ATTEMPTS: u32 = 20;
+
 /// Places every robot (every working robot, unless `all`) on a drawn point,
-/// the others staying at `base` angles. Returns each robot's point (`None`
+/// the others staying at `base` angles; starts again in a new order when the
+/// robots placed first leave one no room. Returns each robot's point (`None`
 /// for those that stay) and every robot's angles.
 fn draw_configuration(
+    plane: &FocalPlane,
+    base: &Configuration,
+    all: bool,
+    spec: &ScenarioSpec,
+    rng: &mut ChaCha8Rng,
+    counts: &mut (u64, u64),
+) -> Result<(Vec<Option<DVec2>>, Vec<JointAngles>), ScenarioError> {
+    let mut last = None;
+    for _ in 0..ATTEMPTS {
+        match draw_once(plane, base, all, spec, rng, counts) {
+            Ok(drawn) => return Ok(drawn),
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(last.expect("at least one attempt"))
+}
+
+/// One attempt of [`draw_configuration`].
+fn draw_once(
     plane: &FocalPlane,
     base: &Configuration,
     all: bool,
