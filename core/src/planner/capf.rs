@@ -42,6 +42,9 @@ pub(crate) struct Run {
     pub yields: usize,
 }
 
+/// A robot passes a waypoint of its route within this (deg).
+const WAYPOINT_TOLERANCE_DEG: f64 = 1.0;
+
 /// Over how many degrees from its target a robot's repulsion fades out.
 const REPULSION_FADE_DEG: f64 = 10.0;
 
@@ -90,14 +93,20 @@ fn closest_points(s: Segment, t: Segment) -> (DVec2, DVec2) {
         .expect("four candidates")
 }
 
-/// Simulates the coordination of every working robot from `start` to
-/// `targets` (plane order; disabled robots hold their start angles).
+/// Simulates the coordination of every working robot from `start` along its
+/// route of waypoints to its target, the route's last point (plane order;
+/// disabled robots hold their start angles).
 pub(crate) fn run(
     plane: &FocalPlane,
     start: &[JointAngles],
-    targets: &[JointAngles],
+    routes: &[Vec<JointAngles>],
     p: &CapfParams,
 ) -> Run {
+    let targets: Vec<JointAngles> = routes
+        .iter()
+        .map(|r| *r.last().expect("a route has its target"))
+        .collect();
+    let mut leg = vec![0usize; routes.len()];
     let g = &plane.geometry;
     let n = plane.len();
     let dt = p.time_step_s / p.sub_steps as f64;
@@ -159,7 +168,11 @@ pub(crate) fn run(
                     // Back where it was: stay a last moment, then resume.
                     yield_until[i] = yield_until[i].min(t + YIELD_HOLD_S);
                 }
-                let goal = if yield_until[i] > t { back } else { targets[i] };
+                let goal = if yield_until[i] > t {
+                    back
+                } else {
+                    routes[i][leg[i]]
+                };
                 let weight = p.l1 + p.l3 * plane.adjacent(i).len() as f64;
                 let (mut ra, mut rb) = (
                     -weight * p.gain * (angles[i].alpha - goal.alpha),
@@ -246,6 +259,15 @@ pub(crate) fn run(
             }
             paths[i].alpha.points.push((t, next.alpha));
             paths[i].beta.points.push((t, next.beta));
+            let waypoint = routes[i][leg[i]];
+            if leg[i] + 1 < routes[i].len()
+                && (next.alpha - waypoint.alpha)
+                    .abs()
+                    .max((next.beta - waypoint.beta).abs())
+                    < WAYPOINT_TOLERANCE_DEG
+            {
+                leg[i] += 1;
+            }
             let close = (next.alpha - targets[i].alpha).abs() < p.arrival_tolerance_deg
                 && (next.beta - targets[i].beta).abs() < p.arrival_tolerance_deg;
             if close && !o.arrived {

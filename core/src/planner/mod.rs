@@ -5,9 +5,9 @@
 //!
 //! **A first cut, not yet the paper's CSA** (issue 4 is open): the field,
 //! the safety hold and a simple yielding fallback are here and every plan is
-//! verified, but on the bench only 3 to 9 of the 19 robots arrive in the
-//! first three scenarios (`cargo test -p csa-core --test planner --
-//! --nocapture`). Still
+//! verified, but on 20 bench scenarios (seeds 0-19, optimal assignment,
+//! 60 s) 186 of 380 robots arrive with direct coordination and 137 with
+//! two-phase, and no scenario is complete. Still
 //! to come: the completeness condition per neighbourhood, the
 //! parameter-modification rounds, a fallback that resolves deadlocks, and
 //! the paper's results.
@@ -226,7 +226,8 @@ pub fn plan(
     }
     let (paths, outcomes, end_s) = match coordination {
         Coordination::Direct => {
-            let run = capf::run(plane, &start.angles, &targets, params);
+            let routes: Vec<Vec<JointAngles>> = targets.iter().map(|&t| vec![t]).collect();
+            let run = capf::run(plane, &start.angles, &routes, params);
             (run.paths, run.outcomes, run.end_s)
         }
         Coordination::TwoPhase => {
@@ -236,10 +237,15 @@ pub fn plan(
                 .zip(&start.angles)
                 .map(|(r, &a)| if r.enabled { JointAngles::FOLDED } else { a })
                 .collect();
-            let fold = capf::run(plane, &start.angles, &folded, params);
+            // Straight routes: retract-then-turn sequences measured worse
+            // (33 of 380 robots arrived on 20 bench scenarios, against 137
+            // with straight routes and 186 with direct coordination).
+            let fold_routes: Vec<Vec<JointAngles>> = folded.iter().map(|&f| vec![f]).collect();
+            let fold = capf::run(plane, &start.angles, &fold_routes, params);
             let reached: Vec<JointAngles> =
                 fold.paths.iter().map(|p| p.at(f64::INFINITY)).collect();
-            let go = capf::run(plane, &reached, &targets, params);
+            let go_routes: Vec<Vec<JointAngles>> = targets.iter().map(|&t| vec![t]).collect();
+            let go = capf::run(plane, &reached, &go_routes, params);
             let offset = fold.end_s;
             let paths = fold
                 .paths
