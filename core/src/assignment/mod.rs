@@ -62,7 +62,7 @@ pub use self::repair::{Conflict, GivenUp};
 pub const DEFAULT_ENVELOPE_MM: f64 = 5.0;
 
 /// The default most matching-and-repair rounds of an assignment.
-pub const DEFAULT_MAX_ROUNDS: usize = 12;
+pub const DEFAULT_MAX_ROUNDS: usize = 4;
 
 /// The default number of rounds in a row without a better outcome after
 /// which the rounds stop.
