@@ -144,7 +144,7 @@ fn scenario_targets_admit_a_complete_assignment() {
         }
     }
     // Measured (`cargo test -p csa-core --test assignment -- --nocapture`):
-    // 35 of these 40 end complete, 5 targets lost of 1520; the planes with
+    // 34 of these 40 end complete, 6 targets lost of 1520; the planes with
     // fiducials and disabled robots are the tight ones.
     println!("{complete} of {runs} scenarios complete, {lost} of {targets} targets lost");
     assert!(complete * 10 >= runs * 8, "{complete} of {runs} complete");
