@@ -4,8 +4,7 @@ use csa_core::scenario::plane_radius_mm;
 use csa_core::targets::catalog::CatalogReport;
 use csa_core::{
     AssignmentOptions, Catalog, Configuration, Distribution, Field, FocalPlane, Park, PlateScale,
-    ReachOptions, RobotGeometry, Scenario, ScenarioSpec, SiteKind, StartKind, Strategy, Target,
-    assign,
+    ReachOptions, Scenario, ScenarioSpec, SiteKind, StartKind, Strategy, Target, assign,
 };
 use serde_json::json;
 
@@ -72,12 +71,7 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<(), String> {
-    let geometry = RobotGeometry::preset(&args.geometry).ok_or_else(|| {
-        format!(
-            "unknown geometry {:?}; expected bench or sdss-v",
-            args.geometry
-        )
-    })?;
+    let geometry = layout::geometry(&args.geometry)?;
     let layout = layout::load(&args.layout)?
         .with_kind(&args.disabled, SiteKind::Disabled)
         .map_err(|unknown| format!("no robot with id {unknown:?} in the layout"))?;

@@ -32,6 +32,12 @@ pub struct Args {
     json: bool,
 }
 
+/// A robot geometry preset by name.
+pub fn geometry(name: &str) -> Result<RobotGeometry, String> {
+    RobotGeometry::preset(name)
+        .ok_or_else(|| format!("unknown geometry {name:?}; expected bench or sdss-v"))
+}
+
 /// Reads `bench19`, `hex:N` or a layout file.
 pub fn load(spec: &str) -> Result<Layout, String> {
     if spec == "bench19" {
@@ -49,12 +55,7 @@ pub fn load(spec: &str) -> Result<Layout, String> {
 }
 
 pub fn run(args: &Args) -> Result<(), String> {
-    let geometry = RobotGeometry::preset(&args.geometry).ok_or_else(|| {
-        format!(
-            "unknown geometry {:?}; expected bench or sdss-v",
-            args.geometry
-        )
-    })?;
+    let geometry = geometry(&args.geometry)?;
     let mut layout = load(&args.layout)?;
     for (ids, kind) in [
         (&args.fiducials, SiteKind::Fiducial),

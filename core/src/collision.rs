@@ -23,9 +23,9 @@ impl Segment {
     }
 }
 
-/// The distance (mm) from point `p` to segment `s`.
+/// The point of segment `s` closest to `p`.
 #[inline]
-pub fn point_segment_distance(p: DVec2, s: Segment) -> f64 {
+pub fn closest_point(p: DVec2, s: Segment) -> DVec2 {
     let ab = s.b - s.a;
     let len2 = ab.length_squared();
     let t = if len2 > 0.0 {
@@ -33,7 +33,31 @@ pub fn point_segment_distance(p: DVec2, s: Segment) -> f64 {
     } else {
         0.0
     };
-    (p - (s.a + t * ab)).length()
+    s.a + t * ab
+}
+
+/// The distance (mm) from point `p` to segment `s`.
+#[inline]
+pub fn point_segment_distance(p: DVec2, s: Segment) -> f64 {
+    (p - closest_point(p, s)).length()
+}
+
+/// A closest pair of points of two segments, one on each: as for
+/// [`segment_distance`], an endpoint and its projection on the other segment
+/// (for crossing segments, a pair at the smallest endpoint distance).
+pub fn closest_points(s: Segment, t: Segment) -> (DVec2, DVec2) {
+    [
+        (s.a, closest_point(s.a, t)),
+        (s.b, closest_point(s.b, t)),
+        (closest_point(t.a, s), t.a),
+        (closest_point(t.b, s), t.b),
+    ]
+    .into_iter()
+    .min_by(|x, y| {
+        x.0.distance_squared(x.1)
+            .total_cmp(&y.0.distance_squared(y.1))
+    })
+    .expect("four candidates")
 }
 
 #[inline]

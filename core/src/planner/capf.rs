@@ -24,7 +24,7 @@
 use glam::DVec2;
 
 use super::{CapfParams, RobotOutcome};
-use crate::collision::{Capsule, Segment, point_segment_distance};
+use crate::collision::{Capsule, closest_points, point_segment_distance};
 use crate::focal_plane::FocalPlane;
 use crate::robot::JointAngles;
 use crate::trajectory::{JointPath, RobotTrajectory};
@@ -62,35 +62,6 @@ const YIELD_HOLD_S: f64 = 1.0;
 
 fn perp(v: DVec2) -> DVec2 {
     DVec2::new(-v.y, v.x)
-}
-
-/// The closest points of two segments (a point of each).
-fn closest_points(s: Segment, t: Segment) -> (DVec2, DVec2) {
-    // Candidates: each endpoint against the other segment; a proper crossing
-    // has distance 0 and is handled by the caller's barrier anyway.
-    let project = |p: DVec2, seg: Segment| {
-        let ab = seg.b - seg.a;
-        let len2 = ab.length_squared();
-        let u = if len2 > 0.0 {
-            ((p - seg.a).dot(ab) / len2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        seg.a + u * ab
-    };
-    let candidates = [
-        (s.a, project(s.a, t)),
-        (s.b, project(s.b, t)),
-        (project(t.a, s), t.a),
-        (project(t.b, s), t.b),
-    ];
-    candidates
-        .into_iter()
-        .min_by(|x, y| {
-            x.0.distance_squared(x.1)
-                .total_cmp(&y.0.distance_squared(y.1))
-        })
-        .expect("four candidates")
 }
 
 /// Simulates the coordination of every working robot from `start` along its
