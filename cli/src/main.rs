@@ -5,6 +5,7 @@
 //! planner.
 
 mod assign;
+mod check;
 mod layout;
 
 use std::process::ExitCode;
@@ -26,19 +27,19 @@ struct Cli {
 enum Command {
     Layout(layout::Args),
     Assign(assign::Args),
+    Check(check::Args),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Layout(args) => layout::run(&args),
-        Command::Assign(args) => assign::run(&args),
+        Command::Layout(args) => layout::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Assign(args) => assign::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Check(args) => check::run(&args),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
-            eprintln!("csa: {message}");
-            ExitCode::FAILURE
-        }
-    }
+    result.unwrap_or_else(|message| {
+        eprintln!("csa: {message}");
+        // Bad input is 2, so that 1 means a trajectory that failed its check.
+        ExitCode::from(2)
+    })
 }
