@@ -1,5 +1,6 @@
 //! `csa assign`: draw or read targets and assign them to the robots.
 
+use csa_core::assignment::Conflict;
 use csa_core::scenario::plane_radius_mm;
 use csa_core::targets::catalog::CatalogReport;
 use csa_core::{
@@ -145,12 +146,25 @@ pub fn run(args: &Args) -> Result<(), String> {
         );
         for g in &a.given_up {
             println!(
-                "  target {} of robot {}: {:?}",
-                g.target_id, g.robot, g.conflict
+                "  target {} of robot {}: {}",
+                g.target_id,
+                g.robot,
+                describe(&g.conflict)
             );
         }
     }
     Ok(())
+}
+
+/// A conflict in words.
+fn describe(c: &Conflict) -> String {
+    match c {
+        Conflict::Collision { with } => format!("its arm would hit robot {with}'s"),
+        Conflict::Envelope { with, distance_mm } => {
+            format!("its fibre would be {distance_mm:.2} mm from robot {with}'s")
+        }
+        Conflict::Displaced => "moved around a conflict nearby, no robot left for it".into(),
+    }
 }
 
 /// Many scenarios: how often the assignment is complete, how many targets it
