@@ -166,3 +166,41 @@ fn bad_input_is_a_typed_error() {
         Err(PlanError::Collides { .. })
     ));
 }
+
+/// The planner's state on the bench, for the notes: how many robots arrive
+/// over 20 scenarios. `cargo test --release -p csa-core --test planner --
+/// --ignored --nocapture`.
+#[test]
+#[ignore = "a measurement: run with --ignored --nocapture"]
+fn measure_bench_arrivals() {
+    let plane = FocalPlane::bench19();
+    let params = CapfParams {
+        max_time_s: 60.0,
+        ..CapfParams::default()
+    };
+    for coordination in [Coordination::Direct, Coordination::TwoPhase] {
+        let (mut arrived, mut complete) = (0, 0);
+        for seed in 0..20 {
+            let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
+            let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
+            let p = plan(
+                &plane,
+                &s.start,
+                &a.final_configuration(),
+                coordination,
+                &params,
+            )
+            .unwrap();
+            assert!(
+                p.verification.ok,
+                "seed {seed}: {:?}",
+                p.verification.violations
+            );
+            arrived += p.outcome.arrived;
+            complete += usize::from(p.outcome.complete);
+        }
+        println!(
+            "{coordination:?}: {arrived} of 380 robots arrived, {complete} of 20 scenarios complete"
+        );
+    }
+}

@@ -6,8 +6,9 @@
 //! **A first cut, not yet the paper's CSA** (issue 4 is open): the field,
 //! the safety hold and a simple yielding fallback are here and every plan is
 //! verified, but on 20 bench scenarios (seeds 0-19, optimal assignment,
-//! 60 s) 186 of 380 robots arrive with direct coordination and 137 with
-//! two-phase, and no scenario is complete. Still
+//! 60 s) 221 of 380 robots arrive with direct coordination and 165 with
+//! two-phase, and no scenario is complete (`cargo test --release -p
+//! csa-core --test planner -- --ignored --nocapture`). Still
 //! to come: the completeness condition per neighbourhood, the
 //! parameter-modification rounds, a fallback that resolves deadlocks, and
 //! the paper's results.
@@ -56,7 +57,7 @@ impl Default for CapfParams {
     fn default() -> Self {
         Self {
             l1: 1.0,
-            l2: 1.0,
+            l2: 3.0,
             l3: 0.1,
             envelope_mm: 7.0,
             safety_mm: 4.0,
@@ -239,7 +240,7 @@ pub fn plan(
                 .collect();
             // Straight routes: retract-then-turn sequences measured worse
             // (33 of 380 robots arrived on 20 bench scenarios, against 137
-            // with straight routes and 186 with direct coordination).
+            // with straight routes, both with l2 = 1).
             let fold_routes: Vec<Vec<JointAngles>> = folded.iter().map(|&f| vec![f]).collect();
             let fold = capf::run(plane, &start.angles, &fold_routes, params);
             let reached: Vec<JointAngles> =
