@@ -3,6 +3,7 @@
 #[cfg(target_arch = "wasm32")]
 use wasm_bindgen_test::wasm_bindgen_test as test;
 
+use csa_core::planner::completeness;
 use csa_core::{
     AssignmentOptions, CapfParams, Configuration, Coordination, FocalPlane, JointAngles, Layout,
     PlanError, RobotGeometry, Scenario, ScenarioSpec, assign, plan,
@@ -180,17 +181,14 @@ fn measure_bench_arrivals() {
     };
     for coordination in [Coordination::Direct, Coordination::TwoPhase] {
         let (mut arrived, mut complete) = (0, 0);
+        // The completeness condition against the simulation:
+        // confusion[predicted complete][simulated complete].
+        let mut confusion = [[0usize; 2]; 2];
         for seed in 0..20 {
             let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
             let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
-            let p = plan(
-                &plane,
-                &s.start,
-                &a.final_configuration(),
-                coordination,
-                &params,
-            )
-            .unwrap();
+            let targets = a.final_configuration();
+            let p = plan(&plane, &s.start, &targets, coordination, &params).unwrap();
             assert!(
                 p.verification.ok,
                 "seed {seed}: {:?}",
@@ -198,9 +196,21 @@ fn measure_bench_arrivals() {
             );
             arrived += p.outcome.arrived;
             complete += usize::from(p.outcome.complete);
+            let fibres: Vec<_> = (0..plane.len())
+                .map(|i| plane.pose(i, targets.angles[i]).fibre)
+                .collect();
+            let predicted = completeness::check(&plane, &fibres, &params)
+                .iter()
+                .all(|v| v.complete);
+            confusion[usize::from(predicted)][usize::from(p.outcome.complete)] += 1;
         }
         println!(
-            "{coordination:?}: {arrived} of 380 robots arrived, {complete} of 20 scenarios complete"
+            "{coordination:?}: {arrived} of 380 robots arrived, {complete} of 20 scenarios complete; \
+             condition said complete for {} (simulated complete: {}), incomplete for {} (simulated complete: {})",
+            confusion[1][0] + confusion[1][1],
+            confusion[1][1],
+            confusion[0][0] + confusion[0][1],
+            confusion[0][1]
         );
     }
 }

@@ -8,12 +8,13 @@
 //! verified, but on 20 bench scenarios (seeds 0-19, optimal assignment,
 //! 60 s) 221 of 380 robots arrive with direct coordination and 165 with
 //! two-phase, and no scenario is complete (`cargo test --release -p
-//! csa-core --test planner -- --ignored --nocapture`). Still
-//! to come: the completeness condition per neighbourhood, the
-//! parameter-modification rounds, a fallback that resolves deadlocks, and
-//! the paper's results.
+//! csa-core --test planner -- --ignored --nocapture`). The completeness
+//! condition per neighbourhood is computed ([`completeness`]) but not yet
+//! used. Still to come: the parameter-modification rounds, a fallback that
+//! resolves deadlocks, and the paper's results.
 
 mod capf;
+pub mod completeness;
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
