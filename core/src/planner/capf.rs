@@ -277,8 +277,18 @@ pub(crate) fn run(
             let lower: Vec<usize> = crowding.iter().copied().filter(|&k| k > i).collect();
             let yielders = if lower.is_empty() { vec![i] } else { lower };
             for k in yielders {
-                // Retreat along its own path to where it was RETREAT_S ago.
+                // Retreat along its own path to where it was RETREAT_S ago;
+                // a robot that has not moved since then (one at its target)
+                // retracts its second arm instead.
                 let back = paths[k].at(t - RETREAT_S);
+                let moved = (back.alpha - angles[k].alpha)
+                    .abs()
+                    .max((back.beta - angles[k].beta).abs());
+                let back = if moved < 5.0 {
+                    JointAngles::new(angles[k].alpha, JointAngles::FOLDED.beta)
+                } else {
+                    back
+                };
                 yield_goal[k] = back;
                 yield_until[k] = t + YIELD_S;
                 last_progress[k] = t + YIELD_S;

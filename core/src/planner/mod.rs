@@ -6,7 +6,7 @@
 //! **A first cut, not yet the paper's CSA** (issue 4 is open): the field,
 //! the safety hold and a simple yielding fallback are here and every plan is
 //! verified, but on 20 bench scenarios (seeds 0-19, optimal assignment,
-//! 60 s) 221 of 380 robots arrive with direct coordination and 165 with
+//! 60 s) 225 of 380 robots arrive with direct coordination and 193 with
 //! two-phase, and no scenario is complete (`cargo test --release -p
 //! csa-core --test planner -- --ignored --nocapture`). The completeness
 //! condition per neighbourhood is computed ([`completeness`]) but not yet
