@@ -94,6 +94,29 @@ impl Configuration {
     }
 }
 
+/// Why a configuration cannot be used on a plane.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum ConfigurationProblem {
+    /// It does not have one angle pair per robot.
+    Length {
+        /// Robots on the plane.
+        expected: usize,
+        /// Entries in the configuration.
+        found: usize,
+    },
+    /// A robot's angles are not finite or outside the joint ranges.
+    Angles {
+        /// Positioner id.
+        robot: u32,
+        /// Alpha (deg).
+        alpha: f64,
+        /// Beta (deg).
+        beta: f64,
+    },
+    /// Two robots, or a robot and a fiducial, overlap; in words.
+    Collides(String),
+}
+
 /// Robots, fiducials and geometry of one focal plane, with its neighbour
 /// relations precomputed. It serialises as its layout and geometry, from
 /// which everything else is derived again.
@@ -372,6 +395,33 @@ impl FocalPlane {
             }
         }
         best
+    }
+
+    /// Whether `config` has one finite, in-range angle pair per robot and
+    /// no overlap; the first problem found when not.
+    pub fn check_configuration(&self, config: &Configuration) -> Result<(), ConfigurationProblem> {
+        if config.angles.len() != self.len() {
+            return Err(ConfigurationProblem::Length {
+                expected: self.len(),
+                found: config.angles.len(),
+            });
+        }
+        if let Some((r, a)) = self
+            .robots
+            .iter()
+            .zip(&config.angles)
+            .find(|(_, a)| !(a.is_finite() && self.geometry.in_joint_ranges(**a)))
+        {
+            return Err(ConfigurationProblem::Angles {
+                robot: r.id,
+                alpha: a.alpha,
+                beta: a.beta,
+            });
+        }
+        match self.collisions(config).first() {
+            Some(contact) => Err(ConfigurationProblem::Collides(self.describe(*contact))),
+            None => Ok(()),
+        }
     }
 
     /// A contact in words, with positioner and fiducial ids.

@@ -45,7 +45,9 @@ pub mod verify;
 
 pub use assignment::{Assignment, AssignmentError, AssignmentOptions, Park, Strategy, assign};
 pub use collision::{Capsule, Circle, Segment};
-pub use focal_plane::{Clearance, Configuration, Contact, Fiducial, FocalPlane, Robot};
+pub use focal_plane::{
+    Clearance, Configuration, ConfigurationProblem, Contact, Fiducial, FocalPlane, Robot,
+};
 pub use kinematics::{Branch, IkError, Pose};
 pub use layout::{Layout, LayoutError, LayoutErrorKind, ParseOptions, Site, SiteKind};
 pub use planner::{CapfParams, Coordination, Outcome, Plan, PlanError, plan};

@@ -48,7 +48,7 @@ mod repair;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::focal_plane::{Configuration, FocalPlane};
+use crate::focal_plane::{Configuration, ConfigurationProblem, FocalPlane};
 use crate::kinematics::Pose;
 use crate::reachability::{Reach, ReachOptions, Reachability};
 use crate::robot::{JointAngles, RobotGeometry};
@@ -369,24 +369,17 @@ fn validate(
     targets: &[Target],
     options: &AssignmentOptions,
 ) -> Result<(), AssignmentError> {
-    if start.angles.len() != plane.len() {
-        return Err(AssignmentError::ConfigurationLength {
-            expected: plane.len(),
-            found: start.angles.len(),
-        });
-    }
-    for (robot, a) in plane.robots.iter().zip(&start.angles) {
-        if !(a.is_finite() && plane.geometry.in_joint_ranges(*a)) {
-            return Err(AssignmentError::BadStart {
-                robot: robot.id,
-                alpha: a.alpha,
-                beta: a.beta,
-            });
-        }
-    }
-    if let Some(contact) = plane.collisions(start).first() {
-        return Err(AssignmentError::StartCollides(plane.describe(*contact)));
-    }
+    plane
+        .check_configuration(start)
+        .map_err(|problem| match problem {
+            ConfigurationProblem::Length { expected, found } => {
+                AssignmentError::ConfigurationLength { expected, found }
+            }
+            ConfigurationProblem::Angles { robot, alpha, beta } => {
+                AssignmentError::BadStart { robot, alpha, beta }
+            }
+            ConfigurationProblem::Collides(contact) => AssignmentError::StartCollides(contact),
+        })?;
     if let Some(t) = targets
         .iter()
         .find(|t| !(t.pos.is_finite() && t.priority.is_finite() && t.priority >= 0.0))

@@ -37,9 +37,6 @@ pub(crate) struct Run {
     pub outcomes: Vec<RobotOutcome>,
     /// When the last robot arrived or the run stopped (s).
     pub end_s: f64,
-    /// How many times a robot yielded (the deadlock fallback).
-    #[allow(dead_code)] // Reported once the planner's outcome carries the fallback.
-    pub yields: usize,
 }
 
 /// A robot passes a waypoint of its route within this (deg).
@@ -114,8 +111,6 @@ pub(crate) fn run(
     let mut last_progress = vec![0.0f64; n];
     let mut yield_until = vec![f64::NEG_INFINITY; n];
     let mut yield_goal = start.to_vec();
-    let mut yields_count = 0usize;
-    let yields = &mut yields_count;
     for _ in 0..steps {
         if outcomes.iter().all(|o| o.arrived) {
             break;
@@ -293,7 +288,6 @@ pub(crate) fn run(
                 yield_until[k] = t + YIELD_S;
                 last_progress[k] = t + YIELD_S;
                 best_error[k] = f64::INFINITY;
-                *yields += 1;
             }
             last_progress[i] = t;
             best_error[i] = error;
@@ -316,7 +310,6 @@ pub(crate) fn run(
         paths,
         outcomes,
         end_s,
-        yields: yields_count,
     }
 }
 

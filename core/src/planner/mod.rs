@@ -19,7 +19,7 @@ pub mod completeness;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::focal_plane::{Configuration, FocalPlane};
+use crate::focal_plane::{Configuration, ConfigurationProblem, FocalPlane};
 use crate::robot::JointAngles;
 use crate::trajectory::{JointPath, RobotTrajectory, Trajectory};
 use crate::verify::{VerifyOptions, VerifyReport, verify};
@@ -317,28 +317,21 @@ fn join(mut a: JointPath, b: JointPath, offset: f64) -> JointPath {
 }
 
 fn check_configuration(plane: &FocalPlane, c: &Configuration, what: &str) -> Result<(), PlanError> {
-    if c.angles.len() != plane.len() {
-        return Err(PlanError::Length {
-            what: what.into(),
-            expected: plane.len(),
-            found: c.angles.len(),
-        });
-    }
-    for (r, a) in plane.robots.iter().zip(&c.angles) {
-        if !(a.is_finite() && plane.geometry.in_joint_ranges(*a)) {
-            return Err(PlanError::Angles {
-                robot: r.id,
-                what: what.into(),
-                alpha: a.alpha,
-                beta: a.beta,
-            });
-        }
-    }
-    if let Some(contact) = plane.collisions(c).first() {
-        return Err(PlanError::Collides {
-            what: what.into(),
-            contact: plane.describe(*contact),
-        });
-    }
-    Ok(())
+    let what = what.to_string();
+    plane
+        .check_configuration(c)
+        .map_err(|problem| match problem {
+            ConfigurationProblem::Length { expected, found } => PlanError::Length {
+                what,
+                expected,
+                found,
+            },
+            ConfigurationProblem::Angles { robot, alpha, beta } => PlanError::Angles {
+                robot,
+                what,
+                alpha,
+                beta,
+            },
+            ConfigurationProblem::Collides(contact) => PlanError::Collides { what, contact },
+        })
 }
