@@ -57,6 +57,9 @@ const RETREAT_S: f64 = 4.0;
 const YIELD_S: f64 = 8.0;
 const YIELD_HOLD_S: f64 = 1.0;
 
+/// Whether stalled robots make their crowd yield.
+const YIELDING: bool = true;
+
 fn perp(v: DVec2) -> DVec2 {
     DVec2::new(-v.y, v.x)
 }
@@ -100,6 +103,7 @@ pub(crate) fn run(
             arrival_s: 0.0,
             oscillations: 0,
             path_deg: 0.0,
+            reason: None,
         })
         .collect();
     let mut last_rate = vec![(0.0f64, 0.0f64); n];
@@ -111,8 +115,9 @@ pub(crate) fn run(
     let mut last_progress = vec![0.0f64; n];
     let mut yield_until = vec![f64::NEG_INFINITY; n];
     let mut yield_goal = start.to_vec();
+    let mut any_progress = 0.0f64;
     for _ in 0..steps {
-        if outcomes.iter().all(|o| o.arrived) {
+        if outcomes.iter().all(|o| o.arrived) || t - any_progress > p.deadlock_s {
             break;
         }
         t += dt;
@@ -256,9 +261,10 @@ pub(crate) fn run(
             if error < best_error[i] - STALL_PROGRESS_DEG {
                 best_error[i] = error;
                 last_progress[i] = t;
+                any_progress = t;
                 continue;
             }
-            if t - last_progress[i] < STALL_S {
+            if !YIELDING || t - last_progress[i] < STALL_S {
                 continue;
             }
             let crowding: Vec<usize> = plane

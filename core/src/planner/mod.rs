@@ -15,6 +15,7 @@
 
 mod capf;
 pub mod completeness;
+mod fallback;
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -52,6 +53,9 @@ pub struct CapfParams {
     pub arrival_tolerance_deg: f64,
     /// The longest coordination simulated (s).
     pub max_time_s: f64,
+    /// The field hands over to the fallback when no robot has come a degree
+    /// closer to its target for this long (s).
+    pub deadlock_s: f64,
 }
 
 impl Default for CapfParams {
@@ -68,6 +72,7 @@ impl Default for CapfParams {
             hold_margin_mm: crate::collision::REST_CLEARANCE_MM,
             arrival_tolerance_deg: 0.01,
             max_time_s: 120.0,
+            deadlock_s: 4.0,
         }
     }
 }
@@ -133,6 +138,7 @@ impl CapfParams {
             ("gain", self.gain),
             ("time_step_s", self.time_step_s),
             ("max_time_s", self.max_time_s),
+            ("deadlock_s", self.deadlock_s),
             ("arrival_tolerance_deg", self.arrival_tolerance_deg),
         ];
         for (name, v) in positive {
@@ -167,7 +173,7 @@ impl CapfParams {
 }
 
 /// One robot's result.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RobotOutcome {
     /// Positioner id.
     pub robot: u32,
@@ -179,6 +185,8 @@ pub struct RobotOutcome {
     pub oscillations: usize,
     /// Joint travel, both joints (deg).
     pub path_deg: f64,
+    /// Why it did not arrive, when it did not.
+    pub reason: Option<String>,
 }
 
 /// The whole plan's result.
@@ -193,6 +201,9 @@ pub struct Outcome {
     /// The kinematic lower bound: the longest single-robot move at full
     /// speed (s).
     pub lower_bound_s: f64,
+    /// Waves of the fallback that finished the coordination (0: the field
+    /// alone brought every robot in).
+    pub fallback_waves: usize,
     /// Per robot.
     pub robots: Vec<RobotOutcome>,
 }
@@ -269,11 +280,53 @@ pub fn plan(
                     arrival_s: offset + g.arrival_s,
                     oscillations: f.oscillations + g.oscillations,
                     path_deg: f.path_deg + g.path_deg,
+                    reason: None,
                 })
                 .collect();
             (paths, outcomes, offset + go.end_s)
         }
     };
+    let (mut paths, mut outcomes) = (paths, outcomes);
+    let mut end_s = end_s;
+    let mut fallback_waves = 0;
+    if outcomes.iter().any(|o| !o.arrived) {
+        end_s = end_s.max(
+            Trajectory {
+                robots: paths.clone(),
+            }
+            .duration_s(),
+        );
+        let mut angles: Vec<JointAngles> = paths.iter().map(|p| p.at(f64::INFINITY)).collect();
+        let mut arrival: Vec<Option<f64>> = outcomes
+            .iter()
+            .map(|o| o.arrived.then_some(o.arrival_s))
+            .collect();
+        let report = fallback::resolve(
+            plane,
+            &mut angles,
+            &targets,
+            &mut paths,
+            &mut arrival,
+            end_s,
+            params.hold_margin_mm * 0.2,
+            params.arrival_tolerance_deg,
+        );
+        fallback_waves = report.waves;
+        end_s = end_s.max(report.end_s);
+        for (i, o) in outcomes.iter_mut().enumerate() {
+            let path = &paths[i];
+            let e = path.at(f64::INFINITY);
+            o.arrived = (e.alpha - targets[i].alpha).abs() < params.arrival_tolerance_deg
+                && (e.beta - targets[i].beta).abs() < params.arrival_tolerance_deg;
+            if let Some(a) = arrival[i] {
+                o.arrival_s = a;
+            }
+        }
+        for (i, reason) in report.unresolved {
+            outcomes[i].arrived = false;
+            outcomes[i].reason = Some(reason);
+        }
+    }
     let trajectory = Trajectory { robots: paths };
     let verification = verify(plane, start, &trajectory, &VerifyOptions::default());
     let g = &plane.geometry;
@@ -296,6 +349,7 @@ pub fn plan(
             end_s
         },
         lower_bound_s,
+        fallback_waves,
         robots: outcomes,
     };
     Ok(Plan {

@@ -1,0 +1,456 @@
+//! Beyond the paper: the fallback that finishes what the potential field
+//! leaves undone.
+//!
+//! CAPF is a local method: robots end up in deadlocks (two arms barring each
+//! other's sweep) or oscillate. From the configuration where the field
+//! stopped, the fallback takes the stuck robots and every robot that can
+//! touch them (the **cluster**, grown ring by ring until an attempt
+//! succeeds) and moves them in **waves**: in each wave a set of cluster
+//! robots no two of which can touch moves, each along a path searched on a
+//! 1-degree grid of its own joint space ([`search`]) around robots that stand
+//! still. An attempt has three parts:
+//!
+//! 1. **fold**: the cluster retracts (beta 180 degrees) from where it stands;
+//! 2. **turn**: folded, each robot turns its first arm to where part 3 starts;
+//! 3. **deploy**: the retraction *from the targets* (every other robot where
+//!    it stands), planned the same way and played backwards, as the SDSS-V
+//!    production planner plans from the folded state in reverse.
+//!
+//! A folded robot is a 15 mm stick through its base, and it can trap an arm
+//! that reaches past it; so a robot whose fold disc another arm reaches into
+//! folds after that arm, a folded robot may turn to let an arm out
+//! ([`make_way`]), and a retraction that meets a dead end is tried again in
+//! other (seeded) orders. Each wave is safe by construction (cells keep a
+//! margin to everything standing still, steps near contact are checked in
+//! between, and nothing else in reach moves); the whole plan is verified
+//! independently anyway.
+
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+
+use crate::collision::point_segment_distance;
+use crate::focal_plane::FocalPlane;
+use crate::robot::JointAngles;
+use crate::trajectory::RobotTrajectory;
+
+mod search;
+
+use search::{Goal, search};
+
+/// Orders of precedence tried for a retraction.
+const RETRACT_ORDERS: usize = 6;
+
+/// At most this many path searches to find a robot that can make way.
+const MAKE_WAY_SEARCHES: usize = 300;
+
+/// What the fallback did.
+#[derive(Debug, Default)]
+pub(crate) struct Report {
+    /// Waves run.
+    pub waves: usize,
+    /// When the last wave ended (s).
+    pub end_s: f64,
+    /// Robots still short of their target, with the reason.
+    pub unresolved: Vec<(usize, String)>,
+}
+
+/// One wave: the robots that move together (no two of them can touch) and
+/// each one's path of grid cells.
+type Wave = Vec<(usize, Vec<JointAngles>)>;
+
+/// Moves the robots not yet at their targets (within `tolerance_deg`) from
+/// `angles`, starting at `t0` (s): appends to `paths`, updates `angles`, and
+/// sets `arrival_s` of each robot it brings to its target.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn resolve(
+    plane: &FocalPlane,
+    angles: &mut [JointAngles],
+    targets: &[JointAngles],
+    paths: &mut [RobotTrajectory],
+    arrival_s: &mut [Option<f64>],
+    t0: f64,
+    margin_mm: f64,
+    tolerance_deg: f64,
+) -> Report {
+    let n = plane.len();
+    let pending: Vec<usize> = (0..n)
+        .filter(|&i| {
+            plane.robots[i].enabled
+                && ((angles[i].alpha - targets[i].alpha).abs() >= tolerance_deg
+                    || (angles[i].beta - targets[i].beta).abs() >= tolerance_deg)
+        })
+        .collect();
+    let mut report = Report {
+        end_s: t0,
+        ..Report::default()
+    };
+    if pending.is_empty() {
+        return report;
+    }
+    // The cluster: the stuck robots and every robot that can touch them,
+    // grown ring by ring while the attempt fails.
+    let mut in_cluster = vec![false; n];
+    for &i in &pending {
+        in_cluster[i] = true;
+    }
+    loop {
+        let ring: Vec<usize> = (0..n)
+            .filter(|&i| in_cluster[i])
+            .flat_map(|i| plane.neighbours(i).iter().copied())
+            .collect();
+        let grown = ring.iter().any(|&k| !in_cluster[k]);
+        for k in ring {
+            in_cluster[k] = true;
+        }
+        let cluster: Vec<usize> = (0..n)
+            .filter(|&i| in_cluster[i] && plane.robots[i].enabled)
+            .collect();
+        if let Some(waves) = attempt(plane, angles, targets, &cluster, margin_mm) {
+            let mut t = t0;
+            for wave in &waves {
+                t = run_wave(plane, wave, paths, angles, t);
+            }
+            report.waves = waves.len();
+            report.end_s = t;
+            // Each robot arrives at the end of its own last move.
+            for &i in &cluster {
+                arrival_s[i] = Some(paths[i].alpha.end_s().max(paths[i].beta.end_s()));
+            }
+            return report;
+        }
+        if !grown {
+            break;
+        }
+    }
+    for i in pending {
+        report.unresolved.push((
+            i,
+            "no collision-free way to its target was found, even with every robot \
+             in reach retracted and redeployed"
+                .to_string(),
+        ));
+    }
+    report
+}
+
+/// The fallback's waves for `cluster`, every other robot standing still:
+/// retract the cluster from `angles`, turn the retracted robots to where
+/// the retraction from the targets ends, then play that retraction
+/// backwards. `None` when some step finds no path.
+fn attempt(
+    plane: &FocalPlane,
+    angles: &[JointAngles],
+    targets: &[JointAngles],
+    cluster: &[usize],
+    margin_mm: f64,
+) -> Option<Vec<Wave>> {
+    let mut out = angles.to_vec();
+    let fold = retract_retrying(plane, &mut out, cluster, margin_mm)?;
+    let mut back = angles.to_vec();
+    for &i in cluster {
+        back[i] = targets[i];
+    }
+    let unfold = retract_retrying(plane, &mut back, cluster, margin_mm)?;
+    // Between the two retracted states only alpha turns.
+    let mut turn = Vec::new();
+    loop {
+        let todo: Vec<usize> = cluster
+            .iter()
+            .copied()
+            .filter(|&i| (out[i].alpha - back[i].alpha).abs() > 1e-6)
+            .collect();
+        if todo.is_empty() {
+            break;
+        }
+        let moves = wave(plane, &out, &todo, |i| Goal::Exact(back[i]), margin_mm);
+        if moves.is_empty() {
+            return None;
+        }
+        for (i, cells) in &moves {
+            out[*i] = *cells.last().expect("a path has its end");
+        }
+        turn.push(moves);
+    }
+    let mut waves = fold;
+    waves.extend(turn);
+    waves.extend(unfold.into_iter().rev().map(|wave| {
+        wave.into_iter()
+            .map(|(i, mut cells)| {
+                cells.reverse();
+                (i, cells)
+            })
+            .collect()
+    }));
+    Some(waves)
+}
+
+/// [`retract`], tried again with the robots in other (seeded, so
+/// reproducible) orders of precedence when an order leads to a dead end.
+fn retract_retrying(
+    plane: &FocalPlane,
+    angles: &mut [JointAngles],
+    cluster: &[usize],
+    margin_mm: f64,
+) -> Option<Vec<Wave>> {
+    let mut order = cluster.to_vec();
+    let mut rng = ChaCha8Rng::seed_from_u64(0x5eed);
+    for _ in 0..RETRACT_ORDERS {
+        let mut trial = angles.to_vec();
+        if let Some(waves) = retract(plane, &mut trial, &order, margin_mm) {
+            angles.copy_from_slice(&trial);
+            return Some(waves);
+        }
+        order.shuffle(&mut rng);
+    }
+    None
+}
+
+/// Waves that bring every robot of `cluster` to beta 180 degrees from
+/// `angles` (updated), greedily: each wave moves every robot that finds a
+/// path. `None` when some robot cannot retract.
+fn retract(
+    plane: &FocalPlane,
+    angles: &mut [JointAngles],
+    cluster: &[usize],
+    margin_mm: f64,
+) -> Option<Vec<Wave>> {
+    let mut waves = Vec::new();
+    let mut in_cluster = vec![false; plane.len()];
+    for &i in cluster {
+        in_cluster[i] = true;
+    }
+    loop {
+        let todo: Vec<usize> = cluster
+            .iter()
+            .copied()
+            .filter(|&i| angles[i].beta != 180.0)
+            .collect();
+        if waves.len() > 20 + 4 * cluster.len() {
+            return None;
+        }
+        if todo.is_empty() {
+            return Some(waves);
+        }
+        // A robot whose fold disc another arm reaches into waits for that
+        // arm to retract first: its folded second arm, pointing anywhere,
+        // could trap it (unless nobody can move otherwise).
+        let disc = fold_disc_mm(plane) + margin_mm;
+        let free_disc: Vec<usize> = todo
+            .iter()
+            .copied()
+            .filter(|&j| {
+                plane.neighbours(j).iter().all(|&k| {
+                    angles[k].beta == 180.0
+                        || point_segment_distance(
+                            plane.robots[j].base,
+                            plane.capsule(k, angles[k]).segment,
+                        ) >= disc
+                })
+            })
+            .collect();
+        let mut moves = wave(plane, angles, &free_disc, |_| Goal::Retracted, margin_mm);
+        // Nobody free to go: one robot folds across an arm that reaches
+        // into its disc, provided that arm can still retract afterwards.
+        if moves.is_empty() {
+            moves = fold_across(plane, angles, &todo, disc, margin_mm)
+                .into_iter()
+                .collect();
+        }
+        if moves.is_empty() {
+            moves = wave(plane, angles, &todo, |_| Goal::Retracted, margin_mm);
+        }
+        if moves.is_empty() {
+            moves = make_way(
+                plane,
+                angles,
+                &todo,
+                &in_cluster,
+                margin_mm,
+                MAKE_WAY_SEARCHES,
+            )?;
+        }
+        for (i, cells) in &moves {
+            angles[*i] = *cells.last().expect("a path has its end");
+        }
+        waves.push(moves);
+    }
+}
+
+/// The first robot of `todo` that can retract and leaves every arm
+/// reaching into its fold disc a way to retract as well.
+fn fold_across(
+    plane: &FocalPlane,
+    angles: &[JointAngles],
+    todo: &[usize],
+    disc: f64,
+    margin_mm: f64,
+) -> Option<(usize, Vec<JointAngles>)> {
+    let mut trial = angles.to_vec();
+    for &j in todo {
+        let Some(path) = search(plane, j, angles, Goal::Retracted, margin_mm) else {
+            continue;
+        };
+        trial[j] = *path.last().expect("a path has its end");
+        let keeps_way = plane.neighbours(j).iter().all(|&k| {
+            angles[k].beta == 180.0
+                || point_segment_distance(plane.robots[j].base, plane.capsule(k, angles[k]).segment)
+                    >= disc
+                || search(plane, k, &trial, Goal::Retracted, margin_mm).is_some()
+        });
+        trial[j] = angles[j];
+        if keeps_way {
+            return Some((j, path));
+        }
+    }
+    None
+}
+
+/// When no robot of `stuck` can retract: a neighbour in `cluster` moves to
+/// a nearby pose (its arm turned, or folded at another alpha) from where it
+/// no longer bars one of them; the nearest such pose found, `None` if there
+/// is none within the search budget.
+fn make_way(
+    plane: &FocalPlane,
+    angles: &[JointAngles],
+    stuck: &[usize],
+    cluster: &[bool],
+    margin_mm: f64,
+    budget: usize,
+) -> Option<Wave> {
+    let g = &plane.geometry;
+    let reach = fold_disc_mm(plane) + margin_mm + g.collision_end_mm;
+    // Candidate moves (degrees), nearest first.
+    let mut offsets: Vec<(f64, f64)> = Vec::new();
+    for da in (-6..=6).map(|k| f64::from(k) * 20.0) {
+        for db in (-3..=3).map(|k| f64::from(k) * 20.0) {
+            if da != 0.0 || db != 0.0 {
+                offsets.push((da, db));
+            }
+        }
+    }
+    offsets.sort_by(|x, y| (x.0.abs() + x.1.abs()).total_cmp(&(y.0.abs() + y.1.abs())));
+    let mut budget = budget;
+    let mut trial = angles.to_vec();
+    for &i in stuck {
+        let arm = plane.capsule(i, angles[i]).segment;
+        for &j in plane.neighbours(i) {
+            if !cluster[j] || point_segment_distance(plane.robots[j].base, arm) > reach {
+                continue;
+            }
+            let here = angles[j];
+            let folded = here.beta == 180.0;
+            for &(da, db) in &offsets {
+                let goal = if folded {
+                    if db != 0.0 {
+                        continue;
+                    }
+                    JointAngles::new(here.alpha + da, 180.0)
+                } else {
+                    JointAngles::new(here.alpha + da, here.beta + db)
+                };
+                if !(g.alpha_range.contains(goal.alpha) && g.beta_range.contains(goal.beta)) {
+                    continue;
+                }
+                let c = plane.capsule(j, goal);
+                if plane
+                    .neighbours(j)
+                    .iter()
+                    .any(|&k| c.clearance(&plane.capsule(k, angles[k])) < margin_mm)
+                {
+                    continue;
+                }
+                if budget == 0 {
+                    return None;
+                }
+                budget -= 1;
+                trial[j] = goal;
+                let frees = search(plane, i, &trial, Goal::Retracted, margin_mm).is_some();
+                trial[j] = here;
+                if !frees {
+                    continue;
+                }
+                if let Some(path) = search(plane, j, angles, Goal::Exact(goal), margin_mm) {
+                    return Some(vec![(j, path)]);
+                }
+            }
+        }
+    }
+    None
+}
+
+/// Appends one wave to `paths` from time `t` (s), every robot at full speed
+/// along its cells; returns when the wave's last robot stops.
+fn run_wave(
+    plane: &FocalPlane,
+    wave: &Wave,
+    paths: &mut [RobotTrajectory],
+    angles: &mut [JointAngles],
+    t: f64,
+) -> f64 {
+    let g = &plane.geometry;
+    let mut end = t;
+    for (i, cells) in wave {
+        let path = &mut paths[*i];
+        for p in [&mut path.alpha, &mut path.beta] {
+            if p.end_s() < t {
+                let last = p.points.last().expect("paths have a point").1;
+                p.points.push((t, last));
+            }
+        }
+        let mut tk = t;
+        // From where the path really stands (dropped steps leave it up to
+        // 1e-3 degrees from the planned cell).
+        let mut last = path.at(f64::INFINITY);
+        for &next in &cells[1..] {
+            let dt = ((next.alpha - last.alpha).abs() / g.alpha_speed_dps)
+                .max((next.beta - last.beta).abs() / g.beta_speed_dps);
+            // Steps under 1e-4 s (about 1e-3 degrees, a tenth of the arrival
+            // tolerance) are dropped: at a clock of minutes their speed
+            // would be at the mercy of rounding.
+            if dt < 1e-4 {
+                continue;
+            }
+            tk += dt;
+            path.alpha.points.push((tk, next.alpha));
+            path.beta.points.push((tk, next.beta));
+            last = next;
+        }
+        angles[*i] = last;
+        end = end.max(tk);
+    }
+    end
+}
+
+/// One wave: among `candidates` (in order of precedence), the robots that
+/// find a path to their goal while no robot that can touch them moves.
+fn wave(
+    plane: &FocalPlane,
+    angles: &[JointAngles],
+    candidates: &[usize],
+    goal: impl Fn(usize) -> Goal,
+    margin_mm: f64,
+) -> Vec<(usize, Vec<JointAngles>)> {
+    let mut blocked = vec![false; plane.len()];
+    let mut moves = Vec::new();
+    for &i in candidates {
+        if blocked[i] {
+            continue;
+        }
+        if let Some(path) = search(plane, i, angles, goal(i), margin_mm) {
+            blocked[i] = true;
+            for &k in plane.neighbours(i) {
+                blocked[k] = true;
+            }
+            moves.push((i, path));
+        }
+    }
+    moves
+}
+
+/// How far from its base a folded robot's capsule reaches, plus the
+/// capsule of an arm touching it (mm): the radius of its fold disc.
+fn fold_disc_mm(plane: &FocalPlane) -> f64 {
+    let g = &plane.geometry;
+    g.alpha_len_mm.max(g.collision_end_mm - g.alpha_len_mm) + 2.0 * g.collision_buffer_mm
+}

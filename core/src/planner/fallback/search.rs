@@ -1,0 +1,193 @@
+//! The path search of one robot through its own joint space, every other
+//! robot standing still.
+//!
+//! Written here rather than taken from a crate: it is a 2-D A* over at most
+//! 361 x 361 cells with a lazily evaluated collision test; a pathfinding
+//! crate would add a dependency for a dozen lines and still need the same
+//! callback.
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+use crate::focal_plane::FocalPlane;
+use crate::robot::JointAngles;
+
+/// The joint-space grid step (degrees): an arm point moves at most 0.39 mm
+/// (22.4 mm from the alpha axis) per step, 0.65 mm on a diagonal.
+pub(super) const GRID_DEG: f64 = 1.0;
+
+/// Grid steps with an end closer than this (mm) are checked in between.
+const EDGE_CHECK_MM: f64 = 0.7;
+
+/// Where a searched path must end.
+#[derive(Clone, Copy)]
+pub(super) enum Goal {
+    /// These angles.
+    Exact(JointAngles),
+    /// Any angles with beta 180 degrees.
+    Retracted,
+}
+
+/// A* on robot `i`'s joint grid (anchored at its current angles) to `goal`,
+/// every other robot standing at `angles`. Cells must keep `margin_mm` from
+/// every neighbour and fiducial (the start cell is exempt: it may already be
+/// closer, and the search then only leaves it). Cost: time at full speed.
+pub(super) fn search(
+    plane: &FocalPlane,
+    i: usize,
+    angles: &[JointAngles],
+    goal: Goal,
+    margin_mm: f64,
+) -> Option<Vec<JointAngles>> {
+    let g = &plane.geometry;
+    let from = angles[i];
+    let (a_lo, a_hi) = steps(from.alpha, g.alpha_range.min_deg, g.alpha_range.max_deg);
+    let (b_lo, b_hi) = steps(from.beta, g.beta_range.min_deg, g.beta_range.max_deg);
+    let (wa, wb) = ((a_hi - a_lo + 1) as usize, (b_hi - b_lo + 1) as usize);
+    let cell_angles = |c: usize| {
+        let (ka, kb) = ((c % wa) as i64 + a_lo, (c / wa) as i64 + b_lo);
+        JointAngles::new(
+            from.alpha + ka as f64 * GRID_DEG,
+            from.beta + kb as f64 * GRID_DEG,
+        )
+    };
+    let others: Vec<_> = plane
+        .neighbours(i)
+        .iter()
+        .map(|&k| plane.capsule(k, angles[k]))
+        .collect();
+    let fiducials: Vec<_> = plane
+        .fiducials_near(i)
+        .iter()
+        .map(|&f| plane.fiducials[f].circle)
+        .collect();
+    let clearance = |a: JointAngles| {
+        let c = plane.capsule(i, a);
+        let robots = others.iter().map(|o| c.clearance(o));
+        let posts = fiducials.iter().map(|f| c.clearance_to_circle(f));
+        robots.chain(posts).fold(f64::INFINITY, f64::min)
+    };
+    // Between two cells an arm point moves up to 0.65 mm: near contact the
+    // step is checked at its quarter points too.
+    let edge_free = |a: JointAngles, b: JointAngles, ca: f64, cb: f64| {
+        ca.min(cb) >= EDGE_CHECK_MM
+            || (1..4).all(|k| {
+                let s = f64::from(k) / 4.0;
+                let p = JointAngles::new(
+                    a.alpha + s * (b.alpha - a.alpha),
+                    a.beta + s * (b.beta - a.beta),
+                );
+                clearance(p) >= margin_mm.min(ca).min(cb)
+            })
+    };
+    // Cost to go (s), admissible: the slower joint at full speed.
+    let (va, vb) = (g.alpha_speed_dps, g.beta_speed_dps);
+    let heuristic = |a: JointAngles| match goal {
+        Goal::Exact(t) => ((t.alpha - a.alpha).abs() / va).max((t.beta - a.beta).abs() / vb),
+        Goal::Retracted => (a.beta - 180.0).abs() / vb,
+    };
+    // The goal is reached from a cell within a grid step of it.
+    let finish = |a: JointAngles, ca: f64| -> Option<JointAngles> {
+        let end = match goal {
+            Goal::Exact(t) => t,
+            Goal::Retracted => JointAngles::new(a.alpha, 180.0),
+        };
+        let near = (end.alpha - a.alpha).abs() <= GRID_DEG + 1e-9
+            && (end.beta - a.beta).abs() <= GRID_DEG + 1e-9;
+        if !near {
+            return None;
+        }
+        let ce = clearance(end);
+        (ce >= margin_mm && edge_free(a, end, ca, ce)).then_some(end)
+    };
+    let start = ((-a_lo) + (-b_lo) * wa as i64) as usize;
+    // Per cell: its clearance (mm), NaN until computed.
+    let mut state = vec![f64::NAN; wa * wb];
+    let mut cost = vec![f64::INFINITY; wa * wb];
+    let mut parent = vec![usize::MAX; wa * wb];
+    let mut open = BinaryHeap::new();
+    cost[start] = 0.0;
+    state[start] = clearance(from);
+    open.push((Reverse(Key(heuristic(from))), start));
+    let step_a = GRID_DEG / va;
+    let step_b = GRID_DEG / vb;
+    while let Some((Reverse(Key(f)), c)) = open.pop() {
+        let here = cell_angles(c);
+        if f > cost[c] + heuristic(here) + 1e-12 {
+            continue;
+        }
+        if let Some(end) = finish(here, state[c]) {
+            let mut path = vec![end];
+            let mut k = c;
+            while k != usize::MAX {
+                path.push(cell_angles(k));
+                k = parent[k];
+            }
+            path.reverse();
+            path.dedup();
+            return Some(path);
+        }
+        let (ca, cb) = ((c % wa) as i64, (c / wa) as i64);
+        for (da, db) in [
+            (1, 0),
+            (-1, 0),
+            (0, 1),
+            (0, -1),
+            (1, 1),
+            (1, -1),
+            (-1, 1),
+            (-1, -1),
+        ] {
+            let (na, nb) = (ca + da, cb + db);
+            if na < 0 || nb < 0 || na >= wa as i64 || nb >= wb as i64 {
+                continue;
+            }
+            let nc = (na + nb * wa as i64) as usize;
+            let there = cell_angles(nc);
+            if state[nc].is_nan() {
+                state[nc] = clearance(there);
+            }
+            if state[nc] < margin_mm || !edge_free(here, there, state[c], state[nc]) {
+                continue;
+            }
+            let step = match (da != 0, db != 0) {
+                (true, true) => step_a.max(step_b),
+                (true, false) => step_a,
+                _ => step_b,
+            };
+            let nk = cost[c] + step;
+            if nk < cost[nc] {
+                cost[nc] = nk;
+                parent[nc] = c;
+                open.push((Reverse(Key(nk + heuristic(cell_angles(nc)))), nc));
+            }
+        }
+    }
+    None
+}
+
+/// The grid steps from `from` to the joint's limits: (lowest, highest).
+fn steps(from: f64, min: f64, max: f64) -> (i64, i64) {
+    (
+        -((from - min) / GRID_DEG + 1e-9).floor() as i64,
+        ((max - from) / GRID_DEG + 1e-9).floor() as i64,
+    )
+}
+
+/// A cost ordered for the heap (costs are finite, never NaN).
+#[derive(Clone, Copy, PartialEq)]
+struct Key(f64);
+
+impl Eq for Key {}
+
+impl PartialOrd for Key {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Key {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
+}
