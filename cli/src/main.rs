@@ -6,6 +6,7 @@
 
 mod assign;
 mod check;
+mod experiment;
 mod layout;
 
 use std::process::ExitCode;
@@ -28,6 +29,7 @@ enum Command {
     Layout(layout::Args),
     Assign(assign::Args),
     Check(check::Args),
+    Experiment(experiment::Args),
 }
 
 fn main() -> ExitCode {
@@ -36,6 +38,7 @@ fn main() -> ExitCode {
         Command::Layout(args) => layout::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Assign(args) => assign::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Check(args) => check::run(&args),
+        Command::Experiment(args) => experiment::run(&args).map(|()| ExitCode::SUCCESS),
     };
     result.unwrap_or_else(|message| {
         eprintln!("csa: {message}");

@@ -23,8 +23,9 @@
 
 use glam::DVec2;
 
+use super::completeness::Weights;
 use super::{CapfParams, RobotOutcome};
-use crate::collision::{Capsule, closest_points, point_segment_distance};
+use crate::collision::{Capsule, closest_points};
 use crate::focal_plane::FocalPlane;
 use crate::robot::JointAngles;
 use crate::trajectory::{JointPath, RobotTrajectory};
@@ -57,9 +58,6 @@ const RETREAT_S: f64 = 4.0;
 const YIELD_S: f64 = 8.0;
 const YIELD_HOLD_S: f64 = 1.0;
 
-/// Whether stalled robots make their crowd yield.
-const YIELDING: bool = true;
-
 fn perp(v: DVec2) -> DVec2 {
     DVec2::new(-v.y, v.x)
 }
@@ -71,6 +69,7 @@ pub(crate) fn run(
     plane: &FocalPlane,
     start: &[JointAngles],
     routes: &[Vec<JointAngles>],
+    weights: &[Weights],
     p: &CapfParams,
 ) -> Run {
     let targets: Vec<JointAngles> = routes
@@ -103,6 +102,7 @@ pub(crate) fn run(
             arrival_s: 0.0,
             oscillations: 0,
             path_deg: 0.0,
+            by_field: false,
             reason: None,
         })
         .collect();
@@ -144,7 +144,7 @@ pub(crate) fn run(
                 } else {
                     routes[i][leg[i]]
                 };
-                let weight = p.l1 + p.l3 * plane.adjacent(i).len() as f64;
+                let weight = weights[i].l1 + weights[i].l3 * plane.adjacent(i).len() as f64;
                 let (mut ra, mut rb) = (
                     -weight * p.gain * (angles[i].alpha - goal.alpha),
                     -weight * p.gain * (angles[i].beta - goal.beta),
@@ -191,28 +191,34 @@ pub(crate) fn run(
             if ra == 0.0 && rb == 0.0 {
                 continue;
             }
-            let next = JointAngles::new(
-                (angles[i].alpha + ra * dt).clamp(g.alpha_range.min_deg, g.alpha_range.max_deg),
-                (angles[i].beta + rb * dt).clamp(g.beta_range.min_deg, g.beta_range.max_deg),
-            );
-            let capsule = plane.capsule(i, next);
-            // Within the margin of another arm, a robot may only move away.
-            let blocker = plane.neighbours(i).iter().copied().find(|&k| {
-                let after = capsule.clearance(&capsules[k]);
-                after < p.hold_margin_mm && after < capsules[i].clearance(&capsules[k])
-            });
-            let safe = blocker.is_none()
-                && plane.fiducials_near(i).iter().all(|&f| {
-                    point_segment_distance(plane.fiducials[f].circle.centre, capsule.segment)
-                        - capsule.radius_mm
-                        - plane.fiducials[f].circle.radius_mm
-                        >= p.hold_margin_mm
-                });
-            let (ra, rb, next) = if safe {
-                (ra, rb, next)
-            } else {
-                (0.0, 0.0, angles[i])
+            // Within the margin of another arm (or a fiducial) a robot may
+            // only move away; when the full step is barred, it slides: one
+            // joint alone, if that is allowed.
+            let allowed = |next: JointAngles, capsule: &Capsule| {
+                plane.neighbours(i).iter().all(|&k| {
+                    let after = capsule.clearance(&capsules[k]);
+                    after >= p.hold_margin_mm || after >= capsules[i].clearance(&capsules[k])
+                }) && plane.fiducials_near(i).iter().all(|&f| {
+                    capsule.clearance_to_circle(&plane.fiducials[f].circle) >= p.hold_margin_mm
+                }) && next != angles[i]
             };
+            let mut chosen = None;
+            for (ca, cb) in [(ra, rb), (ra, 0.0), (0.0, rb)] {
+                if ca == 0.0 && cb == 0.0 {
+                    continue;
+                }
+                let next = JointAngles::new(
+                    (angles[i].alpha + ca * dt).clamp(g.alpha_range.min_deg, g.alpha_range.max_deg),
+                    (angles[i].beta + cb * dt).clamp(g.beta_range.min_deg, g.beta_range.max_deg),
+                );
+                let capsule = plane.capsule(i, next);
+                if allowed(next, &capsule) {
+                    chosen = Some((ca, cb, next, capsule));
+                    break;
+                }
+            }
+            let safe = chosen.is_some();
+            let (ra, rb, next, capsule) = chosen.unwrap_or((0.0, 0.0, angles[i], capsules[i]));
             let o = &mut outcomes[i];
             o.path_deg += (next.alpha - angles[i].alpha).abs() + (next.beta - angles[i].beta).abs();
             let flips = |old: f64, new: f64| old * new < 0.0 && old.abs().min(new.abs()) > 1e-3;
@@ -264,7 +270,7 @@ pub(crate) fn run(
                 any_progress = t;
                 continue;
             }
-            if !YIELDING || t - last_progress[i] < STALL_S {
+            if t - last_progress[i] < STALL_S {
                 continue;
             }
             let crowding: Vec<usize> = plane
@@ -298,6 +304,9 @@ pub(crate) fn run(
             last_progress[i] = t;
             best_error[i] = error;
         }
+    }
+    for o in &mut outcomes {
+        o.by_field = o.arrived;
     }
     for path in &mut paths {
         simplify(&mut path.alpha);

@@ -29,8 +29,17 @@ use serde::{Deserialize, Serialize};
 use super::CapfParams;
 use crate::focal_plane::FocalPlane;
 
-/// The residual (mm) below which the condition counts as holding.
-pub const RESIDUAL_TOLERANCE_MM: f64 = 1e-6;
+/// The paper's modification steps dl (section 3.1), tried in this order.
+pub const MODIFICATION_STEPS: [f64; 5] = [0.001, 0.005, 0.01, 0.05, 0.1];
+
+/// One robot's attraction weights: lambda_1 and lambda_3.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Weights {
+    /// Attractive weight lambda_1.
+    pub l1: f64,
+    /// Cooperative attractive weight lambda_3.
+    pub l3: f64,
+}
 
 /// The verdict on one neighbourhood and the quantities behind it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -62,9 +71,88 @@ pub fn check(
     targets: &[DVec2],
     params: &CapfParams,
 ) -> Vec<NeighbourhoodVerdict> {
+    let weights = vec![Weights::of(params); plane.len()];
     (0..plane.len())
-        .map(|i| check_neighbourhood(plane, targets, i, params))
+        .map(|i| check_neighbourhood(plane, targets, i, params, &weights))
         .collect()
+}
+
+impl Weights {
+    /// The parameters' own weights.
+    pub fn of(params: &CapfParams) -> Self {
+        Self {
+            l1: params.l1,
+            l3: params.l3,
+        }
+    }
+}
+
+/// What the completeness seeking found: the condition per neighbourhood
+/// after the modification rounds, and the weights to coordinate with.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Seeking {
+    /// Per neighbourhood (plane order of its centre), the last verdict.
+    pub verdicts: Vec<NeighbourhoodVerdict>,
+    /// Per neighbourhood, the modification rounds tried (0: complete as
+    /// given; 5 with `verdicts` still incomplete: none helped).
+    pub rounds: Vec<usize>,
+    /// Per robot, the weights to coordinate with.
+    pub weights: Vec<Weights>,
+}
+
+impl Seeking {
+    /// The most rounds any neighbourhood needed.
+    pub fn max_rounds(&self) -> usize {
+        self.rounds.iter().copied().max().unwrap_or(0)
+    }
+
+    /// Whether every neighbourhood satisfies the condition.
+    pub fn complete(&self) -> bool {
+        self.verdicts.iter().all(|v| v.complete)
+    }
+}
+
+/// The CSA's check and modification rounds (section 3.1): each
+/// neighbourhood that fails the condition tries `l1 - dl`, `l3 + dl` for
+/// its members, dl from [`MODIFICATION_STEPS`] in order, until the condition
+/// holds; one round per step tried. The modification is per neighbourhood
+/// (a robot in several modified neighbourhoods keeps the largest dl), and
+/// `l1` stays positive.
+pub fn seek(plane: &FocalPlane, targets: &[DVec2], params: &CapfParams) -> Seeking {
+    let base = Weights::of(params);
+    let mut weights = vec![base; plane.len()];
+    let mut verdicts = Vec::with_capacity(plane.len());
+    let mut rounds = vec![0; plane.len()];
+    for (centre, rounds) in rounds.iter_mut().enumerate() {
+        let mut verdict = check_neighbourhood(plane, targets, centre, params, &weights);
+        if !verdict.complete {
+            let members = plane.neighbourhood(centre);
+            for (round, dl) in MODIFICATION_STEPS.iter().enumerate() {
+                if base.l1 - dl <= 0.0 {
+                    break;
+                }
+                let mut trial = weights.clone();
+                for &m in &members {
+                    let w = &mut trial[m];
+                    // The larger modification wins for shared members.
+                    w.l1 = w.l1.min(base.l1 - dl);
+                    w.l3 = w.l3.max(base.l3 + dl);
+                }
+                *rounds = round + 1;
+                verdict = check_neighbourhood(plane, targets, centre, params, &trial);
+                if verdict.complete || round + 1 == MODIFICATION_STEPS.len() {
+                    weights = trial;
+                    break;
+                }
+            }
+        }
+        verdicts.push(verdict);
+    }
+    Seeking {
+        verdicts,
+        rounds,
+        weights,
+    }
 }
 
 /// The condition for the neighbourhood of robot `centre` (plane index).
@@ -73,13 +161,14 @@ pub fn check_neighbourhood(
     targets: &[DVec2],
     centre: usize,
     params: &CapfParams,
+    weights: &[Weights],
 ) -> NeighbourhoodVerdict {
     let members = plane.neighbourhood(centre);
     let n = members.len();
     let (big_d2, d2) = (params.envelope_mm.powi(2), params.safety_mm.powi(2));
     let lambda: Vec<f64> = members
         .iter()
-        .map(|&i| 2.0 * (params.l1 + params.l3 * plane.adjacent(i).len() as f64))
+        .map(|&i| 2.0 * (weights[i].l1 + weights[i].l3 * plane.adjacent(i).len() as f64))
         .collect();
     let mut gamma = vec![vec![0.0; n]; n];
     let mut touching = false;
@@ -137,7 +226,7 @@ pub fn check_neighbourhood(
     NeighbourhoodVerdict {
         centre: plane.robots[centre].id,
         members: members.iter().map(|&i| plane.robots[i].id).collect(),
-        complete: residual_mm <= RESIDUAL_TOLERANCE_MM && min_eigenvalue > 0.0,
+        complete: residual_mm <= params.completeness_tolerance_mm && min_eigenvalue > 0.0,
         lambda,
         gamma,
         theta,
@@ -259,17 +348,50 @@ mod tests {
         let mut t = folded_fibres(&plane);
         // Robot 2's target 5 mm from robot 1's: inside D = 7, outside d = 4.
         t[1] = t[0] + DVec2::new(5.0, 0.0);
-        let v = check_neighbourhood(&plane, &t, 0, &params);
+        let w = vec![Weights::of(&params); plane.len()];
+        let v = check_neighbourhood(&plane, &t, 0, &params, &w);
         assert!(!v.complete);
         assert!(v.residual_mm > 1e-3, "{}", v.residual_mm);
         assert!(v.gamma[0][1] > 0.0 && v.gamma[0][0] < 0.0);
         // Within d the barrier is infinite.
         t[1] = t[0] + DVec2::new(3.0, 0.0);
         assert!(
-            check_neighbourhood(&plane, &t, 0, &params)
+            check_neighbourhood(&plane, &t, 0, &params, &w)
                 .residual_mm
                 .is_infinite()
         );
+    }
+
+    #[test]
+    fn modification_rounds_repair_a_slight_incompleteness() {
+        let plane = FocalPlane::bench19();
+        let params = CapfParams::default();
+        let folded = folded_fibres(&plane);
+        // Pairs of adjacent targets a little inside D: the rounds raise
+        // Lambda, which pulls the equilibrium back towards the targets.
+        let mut repaired = 0;
+        for k in 0..60 {
+            let mut t = folded.clone();
+            t[1] = t[0] + DVec2::new(6.4 + 0.01 * f64::from(k), 0.0);
+            let plain = check(&plane, &t, &params);
+            let sought = seek(&plane, &t, &params);
+            if plain[0].complete {
+                assert_eq!(sought.rounds[0], 0);
+                continue;
+            }
+            assert!(sought.rounds[0] >= 1);
+            assert!(sought.verdicts[0].residual_mm < plain[0].residual_mm);
+            if sought.verdicts[0].complete {
+                repaired += 1;
+                let w = sought.weights[0];
+                let dl = MODIFICATION_STEPS[sought.rounds[0] - 1];
+                assert!((w.l1 - (params.l1 - dl)).abs() < 1e-12);
+                assert!((w.l3 - (params.l3 + dl)).abs() < 1e-12);
+            } else {
+                assert_eq!(sought.rounds[0], MODIFICATION_STEPS.len());
+            }
+        }
+        assert!(repaired > 0, "no case was repaired by the rounds");
     }
 
     #[test]

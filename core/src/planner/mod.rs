@@ -53,6 +53,9 @@ pub struct CapfParams {
     pub arrival_tolerance_deg: f64,
     /// The longest coordination simulated (s).
     pub max_time_s: f64,
+    /// The completeness condition holds for a neighbourhood when its
+    /// linearised equilibrium lies within this of the targets (mm).
+    pub completeness_tolerance_mm: f64,
     /// The field hands over to the fallback when no robot has come a degree
     /// closer to its target for this long (s).
     pub deadlock_s: f64,
@@ -73,6 +76,7 @@ impl Default for CapfParams {
             arrival_tolerance_deg: 0.01,
             max_time_s: 120.0,
             deadlock_s: 4.0,
+            completeness_tolerance_mm: 0.01,
         }
     }
 }
@@ -139,6 +143,7 @@ impl CapfParams {
             ("time_step_s", self.time_step_s),
             ("max_time_s", self.max_time_s),
             ("deadlock_s", self.deadlock_s),
+            ("completeness_tolerance_mm", self.completeness_tolerance_mm),
             ("arrival_tolerance_deg", self.arrival_tolerance_deg),
         ];
         for (name, v) in positive {
@@ -185,6 +190,8 @@ pub struct RobotOutcome {
     pub oscillations: usize,
     /// Joint travel, both joints (deg).
     pub path_deg: f64,
+    /// Whether the field alone brought it in (before any fallback).
+    pub by_field: bool,
     /// Why it did not arrive, when it did not.
     pub reason: Option<String>,
 }
@@ -201,6 +208,16 @@ pub struct Outcome {
     /// The kinematic lower bound: the longest single-robot move at full
     /// speed (s).
     pub lower_bound_s: f64,
+    /// Coordination time over the lower bound (1 when nothing moves).
+    pub time_ratio: f64,
+    /// The smallest clearance between arms (and fiducials) over the whole
+    /// motion, from the verification (mm).
+    pub min_clearance_mm: f64,
+    /// The most modification rounds any neighbourhood needed (0 to 5).
+    pub modification_rounds: usize,
+    /// Whether the completeness condition held for every neighbourhood
+    /// after the rounds: the prediction that the field alone completes.
+    pub condition_complete: bool,
     /// Waves of the fallback that finished the coordination (0: the field
     /// alone brought every robot in).
     pub fallback_waves: usize,
@@ -237,10 +254,17 @@ pub fn plan(
             targets[i] = start.angles[i];
         }
     }
+    // The CSA: the completeness condition per neighbourhood on the targets,
+    // modification rounds where it fails, then the coordination.
+    let fibres: Vec<_> = (0..plane.len())
+        .map(|i| plane.pose(i, targets[i]).fibre)
+        .collect();
+    let seeking = completeness::seek(plane, &fibres, params);
+    let weights = &seeking.weights;
     let (paths, outcomes, end_s) = match coordination {
         Coordination::Direct => {
             let routes: Vec<Vec<JointAngles>> = targets.iter().map(|&t| vec![t]).collect();
-            let run = capf::run(plane, &start.angles, &routes, params);
+            let run = capf::run(plane, &start.angles, &routes, weights, params);
             (run.paths, run.outcomes, run.end_s)
         }
         Coordination::TwoPhase => {
@@ -254,11 +278,13 @@ pub fn plan(
             // (33 of 380 robots arrived on 20 bench scenarios, against 137
             // with straight routes, both with l2 = 1).
             let fold_routes: Vec<Vec<JointAngles>> = folded.iter().map(|&f| vec![f]).collect();
-            let fold = capf::run(plane, &start.angles, &fold_routes, params);
+            // Folded fibres are a pitch apart: the condition holds as given.
+            let plain = vec![completeness::Weights::of(params); plane.len()];
+            let fold = capf::run(plane, &start.angles, &fold_routes, &plain, params);
             let reached: Vec<JointAngles> =
                 fold.paths.iter().map(|p| p.at(f64::INFINITY)).collect();
             let go_routes: Vec<Vec<JointAngles>> = targets.iter().map(|&t| vec![t]).collect();
-            let go = capf::run(plane, &reached, &go_routes, params);
+            let go = capf::run(plane, &reached, &go_routes, weights, params);
             let offset = fold.end_s;
             let paths = fold
                 .paths
@@ -280,6 +306,7 @@ pub fn plan(
                     arrival_s: offset + g.arrival_s,
                     oscillations: f.oscillations + g.oscillations,
                     path_deg: f.path_deg + g.path_deg,
+                    by_field: f.arrived && g.arrived,
                     reason: None,
                 })
                 .collect();
@@ -340,15 +367,24 @@ pub fn plan(
         })
         .fold(0.0, f64::max);
     let arrived = outcomes.iter().filter(|o| o.arrived).count();
+    let coordination_time_s = if arrived == plane.len() {
+        outcomes.iter().map(|o| o.arrival_s).fold(0.0, f64::max)
+    } else {
+        end_s
+    };
     let outcome = Outcome {
-        complete: arrived == plane.len(),
+        complete: arrived == plane.len() && verification.ok,
         arrived,
-        coordination_time_s: if arrived == plane.len() {
-            outcomes.iter().map(|o| o.arrival_s).fold(0.0, f64::max)
-        } else {
-            end_s
-        },
+        coordination_time_s,
         lower_bound_s,
+        time_ratio: if lower_bound_s > 0.0 {
+            coordination_time_s / lower_bound_s
+        } else {
+            1.0
+        },
+        min_clearance_mm: verification.min_clearance_mm,
+        modification_rounds: seeking.max_rounds(),
+        condition_complete: seeking.complete(),
         fallback_waves,
         robots: outcomes,
     };

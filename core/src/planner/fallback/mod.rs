@@ -41,6 +41,12 @@ use search::{Goal, search};
 /// Orders of precedence tried for a retraction.
 const RETRACT_ORDERS: usize = 6;
 
+/// A cluster is grown by at most this many rings of neighbours...
+const CLUSTER_GROWTH: usize = 1;
+/// ...and attempted only up to this many robots (a larger one means the
+/// field left too much undone for a local repair).
+const MAX_CLUSTER: usize = 64;
+
 /// At most this many path searches to find a robot that can make way.
 const MAKE_WAY_SEARCHES: usize = 300;
 
@@ -88,50 +94,102 @@ pub(crate) fn resolve(
     if pending.is_empty() {
         return report;
     }
-    // The cluster: the stuck robots and every robot that can touch them,
-    // grown ring by ring while the attempt fails.
-    let mut in_cluster = vec![false; n];
+    // Clusters: the stuck robots and every robot that can touch them, split
+    // into groups that cannot touch each other; each is attempted on its
+    // own, grown by one more ring if it fails.
+    let mut stuck = vec![false; n];
     for &i in &pending {
-        in_cluster[i] = true;
+        stuck[i] = true;
     }
-    loop {
-        let ring: Vec<usize> = (0..n)
-            .filter(|&i| in_cluster[i])
-            .flat_map(|i| plane.neighbours(i).iter().copied())
-            .collect();
-        let grown = ring.iter().any(|&k| !in_cluster[k]);
-        for k in ring {
-            in_cluster[k] = true;
+    // When each robot's last fallback move ends (s): a cluster touching an
+    // earlier one starts after it.
+    let mut busy_until = vec![t0; n];
+    for seeds in groups(plane, &ring(plane, &stuck)) {
+        let mut members = vec![false; n];
+        for &i in &seeds {
+            members[i] = true;
         }
-        let cluster: Vec<usize> = (0..n)
-            .filter(|&i| in_cluster[i] && plane.robots[i].enabled)
-            .collect();
-        if let Some(waves) = attempt(plane, angles, targets, &cluster, margin_mm) {
-            let mut t = t0;
-            for wave in &waves {
-                t = run_wave(plane, wave, paths, angles, t);
+        let mut done = false;
+        for _ in 0..=CLUSTER_GROWTH {
+            let cluster: Vec<usize> = (0..n)
+                .filter(|&i| members[i] && plane.robots[i].enabled)
+                .collect();
+            if cluster.len() > MAX_CLUSTER {
+                break;
             }
-            report.waves = waves.len();
-            report.end_s = t;
-            // Each robot arrives at the end of its own last move.
-            for &i in &cluster {
-                arrival_s[i] = Some(paths[i].alpha.end_s().max(paths[i].beta.end_s()));
+            if let Some(waves) = attempt(plane, angles, targets, &cluster, margin_mm) {
+                let mut t = cluster
+                    .iter()
+                    .flat_map(|&i| plane.neighbours(i).iter().copied().chain([i]))
+                    .map(|k| busy_until[k])
+                    .fold(t0, f64::max);
+                for wave in &waves {
+                    t = run_wave(plane, wave, paths, angles, t);
+                }
+                report.waves += waves.len();
+                report.end_s = report.end_s.max(t);
+                for &i in &cluster {
+                    busy_until[i] = t;
+                    // Each robot arrives at the end of its own last move.
+                    arrival_s[i] = Some(paths[i].alpha.end_s().max(paths[i].beta.end_s()));
+                }
+                done = true;
+                break;
             }
-            return report;
+            members = ring(plane, &members);
         }
-        if !grown {
-            break;
+        if !done {
+            for &i in &seeds {
+                if stuck[i] {
+                    report.unresolved.push((
+                        i,
+                        "deadlocked, and no collision-free way to its target was found \
+                         with the robots around it folded and redeployed"
+                            .to_string(),
+                    ));
+                }
+            }
         }
-    }
-    for i in pending {
-        report.unresolved.push((
-            i,
-            "no collision-free way to its target was found, even with every robot \
-             in reach retracted and redeployed"
-                .to_string(),
-        ));
     }
     report
+}
+
+/// The robots marked and every robot that can touch one of them.
+fn ring(plane: &FocalPlane, marked: &[bool]) -> Vec<bool> {
+    let mut out = marked.to_vec();
+    for (i, _) in marked.iter().enumerate().filter(|(_, m)| **m) {
+        for &k in plane.neighbours(i) {
+            out[k] = true;
+        }
+    }
+    out
+}
+
+/// The marked robots split into groups no two of which can touch (the
+/// connected components of the neighbour graph restricted to them).
+fn groups(plane: &FocalPlane, marked: &[bool]) -> Vec<Vec<usize>> {
+    let mut seen = vec![false; marked.len()];
+    let mut out = Vec::new();
+    for start in 0..marked.len() {
+        if !marked[start] || seen[start] {
+            continue;
+        }
+        seen[start] = true;
+        let mut group = vec![start];
+        let mut k = 0;
+        while k < group.len() {
+            for &j in plane.neighbours(group[k]) {
+                if marked[j] && !seen[j] {
+                    seen[j] = true;
+                    group.push(j);
+                }
+            }
+            k += 1;
+        }
+        group.sort_unstable();
+        out.push(group);
+    }
+    out
 }
 
 /// The fallback's waves for `cluster`, every other robot standing still:
