@@ -4,6 +4,7 @@
 use wasm_bindgen_test::wasm_bindgen_test as test;
 
 use csa_core::planner::completeness;
+use csa_core::verify::{VerifyOptions, verify};
 use csa_core::{
     AssignmentOptions, CapfParams, Configuration, Coordination, FocalPlane, JointAngles, Layout,
     PlanError, RobotGeometry, Scenario, ScenarioSpec, assign, plan,
@@ -213,4 +214,49 @@ fn measure_bench_arrivals() {
             confusion[0][1]
         );
     }
+}
+
+/// The paper's file, read back, is the plan sampled at the temporal step;
+/// that version is verified too (a coarser step could cut a corner).
+#[test]
+fn paper_file_of_a_plan_reads_back_and_verifies() {
+    let plane = FocalPlane::bench19();
+    let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, 3)).unwrap();
+    let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
+    let p = plan(
+        &plane,
+        &s.start,
+        &a.final_configuration(),
+        Coordination::Direct,
+        &CapfParams::default(),
+    )
+    .unwrap();
+    let start: Vec<_> = plane
+        .robots
+        .iter()
+        .zip(&s.start.angles)
+        .map(|(r, &a)| (r.id, a))
+        .collect();
+    let text = p.trajectory.to_paper_yaml(&start, 0.25);
+    let (back, starts) = csa_core::trajectory::Trajectory::from_paper_yaml(&text).unwrap();
+    assert_eq!(starts, start);
+    let resampled = p.trajectory.resampled(0.25);
+    for (r, q) in back.robots.iter().zip(&resampled.robots) {
+        for k in 0..q.alpha.points.len() {
+            let t = q.alpha.points[k].0;
+            assert!((r.alpha.at(t) - q.alpha.at(t)).abs() < 1e-6);
+            assert!((r.beta.at(t) - q.beta.at(t)).abs() < 1e-6);
+        }
+    }
+    let report = verify(&plane, &s.start, &back, &VerifyOptions::default());
+    println!(
+        "paper file at 0.25 s: ok {}, min clearance {:.3} mm",
+        report.ok, report.min_clearance_mm
+    );
+    assert!(
+        report
+            .violations
+            .iter()
+            .all(|v| !matches!(v, csa_core::verify::Violation::Speed { .. }))
+    );
 }

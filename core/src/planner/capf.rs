@@ -108,7 +108,7 @@ pub(crate) fn run(
         .collect();
     let mut last_rate = vec![(0.0f64, 0.0f64); n];
     let mut capsules: Vec<Capsule> = (0..n).map(|i| plane.capsule(i, angles[i])).collect();
-    let (d_env, d_safe) = (p.envelope_mm, p.safety_mm);
+    let d_env = p.envelope_mm;
     let steps = (p.max_time_s / dt).ceil() as usize;
     let mut t = 0.0;
     let mut best_error = vec![f64::INFINITY; n];
@@ -145,38 +145,8 @@ pub(crate) fn run(
                     routes[i][leg[i]]
                 };
                 let weight = weights[i].l1 + weights[i].l3 * plane.adjacent(i).len() as f64;
-                let (mut ra, mut rb) = (
-                    -weight * p.gain * (angles[i].alpha - goal.alpha),
-                    -weight * p.gain * (angles[i].beta - goal.beta),
-                );
-                let base = plane.robots[i].base;
-                let pose = plane.pose(i, angles[i]);
-                // Repulsion fades out over the last degrees to the target, so
-                // the target stays an equilibrium even when a neighbour's
-                // target is within the envelope (the completeness condition's
-                // Gamma(t) t = 0); the safety hold still keeps the arms apart.
-                let error = (angles[i].alpha - goal.alpha)
-                    .abs()
-                    .max((angles[i].beta - goal.beta).abs());
-                let fade = (error / REPULSION_FADE_DEG).min(1.0);
-                for &k in plane.neighbours(i) {
-                    let (pi, pk) = closest_points(capsules[i].segment, capsules[k].segment);
-                    let r2 = pi.distance_squared(pk);
-                    if r2 >= d_env * d_env {
-                        continue;
-                    }
-                    // Inside the safety radius the barrier is infinite: push
-                    // with the largest finite value just outside it.
-                    let r2 = r2.max(d_safe * d_safe * 1.0001);
-                    let f = (r2 - d_env * d_env) / (r2 - d_safe * d_safe);
-                    let df = (d_env * d_env - d_safe * d_safe) / (r2 - d_safe * d_safe).powi(2);
-                    let grad = fade * p.l2 * 2.0 * f * df * 2.0 * (pi - pk);
-                    // Jacobian of the point pi (mm per degree).
-                    let ja = perp(pi - base) * 1f64.to_radians();
-                    let jb = perp(pi - pose.elbow) * 1f64.to_radians();
-                    ra -= p.gain * ja.dot(grad);
-                    rb -= p.gain * jb.dot(grad);
-                }
+                let (_, (ga, gb)) = field(plane, i, angles[i], goal, weight, &capsules, p);
+                let (ra, rb) = (-p.gain * ga, -p.gain * gb);
                 (
                     ra.clamp(-g.alpha_speed_dps, g.alpha_speed_dps),
                     rb.clamp(-g.beta_speed_dps, g.beta_speed_dps),
@@ -328,6 +298,53 @@ pub(crate) fn run(
     }
 }
 
+/// Robot `i`'s field at angles `a` (deg) with its neighbours' capsules as in
+/// `capsules`: the potential `weight/2 |a - goal|^2 + sum_k fade l2 min(0, f_k)^2`
+/// (deg^2) and its gradient in joint space (per degree). The repulsion
+/// fades out over the last `REPULSION_FADE_DEG` to the goal, so the target
+/// stays an equilibrium even when a neighbour's target is within the
+/// envelope (the completeness condition's `Gamma(t) t = 0`); the fade factor
+/// is held fixed in the gradient (the safety hold keeps the arms apart).
+pub(crate) fn field(
+    plane: &FocalPlane,
+    i: usize,
+    a: JointAngles,
+    goal: JointAngles,
+    weight: f64,
+    capsules: &[Capsule],
+    p: &CapfParams,
+) -> (f64, (f64, f64)) {
+    let (da, db) = (a.alpha - goal.alpha, a.beta - goal.beta);
+    let mut potential = 0.5 * weight * (da * da + db * db);
+    let (mut ga, mut gb) = (weight * da, weight * db);
+    let base = plane.robots[i].base;
+    let pose = plane.pose(i, a);
+    let own = plane.capsule(i, a).segment;
+    let fade = (da.abs().max(db.abs()) / REPULSION_FADE_DEG).min(1.0);
+    let (d_env2, d_safe2) = (p.envelope_mm.powi(2), p.safety_mm.powi(2));
+    for &k in plane.neighbours(i) {
+        let (pi, pk) = closest_points(own, capsules[k].segment);
+        let r2 = pi.distance_squared(pk);
+        if r2 >= d_env2 {
+            continue;
+        }
+        // Inside the safety radius the barrier is infinite: push with the
+        // largest finite value just outside it.
+        let r2 = r2.max(d_safe2 * 1.0001);
+        let f = (r2 - d_env2) / (r2 - d_safe2);
+        let df = (d_env2 - d_safe2) / (r2 - d_safe2).powi(2);
+        potential += fade * p.l2 * f * f;
+        // d(l2 f^2)/dp = l2 2 f f' 2 (p - p_k), at the closest point p.
+        let grad = fade * p.l2 * 2.0 * f * df * 2.0 * (pi - pk);
+        // The closest point's Jacobian (mm per degree).
+        let ja = perp(pi - base) * 1f64.to_radians();
+        let jb = perp(pi - pose.elbow) * 1f64.to_radians();
+        ga += ja.dot(grad);
+        gb += jb.dot(grad);
+    }
+    (potential, (ga, gb))
+}
+
 /// Drops the points where a path's speed does not change (within 1e-9
 /// deg/s): the motion between the kept points is the same line.
 fn simplify(path: &mut JointPath) {
@@ -351,4 +368,58 @@ fn simplify(path: &mut JointPath) {
         kept.truncate(1);
     }
     path.points = kept;
+}
+
+#[cfg(test)]
+mod tests {
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+
+    /// The field's gradient against central differences, away from the
+    /// target (no fade) and with neighbours inside the envelope.
+    #[test]
+    fn gradient_matches_finite_differences() {
+        let plane = FocalPlane::bench19();
+        let p = CapfParams::default();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut compared = 0;
+        while compared < 200 {
+            let angles: Vec<JointAngles> = (0..plane.len())
+                .map(|_| {
+                    JointAngles::new(rng.random_range(20.0..340.0), rng.random_range(20.0..340.0))
+                })
+                .collect();
+            let capsules: Vec<Capsule> = (0..plane.len())
+                .map(|k| plane.capsule(k, angles[k]))
+                .collect();
+            let i = 0;
+            let clear = plane
+                .neighbours(i)
+                .iter()
+                .map(|&k| capsules[i].clearance(&capsules[k]));
+            let closest = clear.fold(f64::INFINITY, f64::min);
+            // Inside the envelope (clearance < D - 2 buffers), outside d.
+            if !(0.2..2.8).contains(&closest) {
+                continue;
+            }
+            let goal = JointAngles::new(angles[i].alpha + 40.0, angles[i].beta - 35.0);
+            let (_, (ga, gb)) = field(&plane, i, angles[i], goal, 1.6, &capsules, &p);
+            let h = 1e-5;
+            let v = |a: f64, b: f64| {
+                field(&plane, i, JointAngles::new(a, b), goal, 1.6, &capsules, &p).0
+            };
+            let (a, b) = (angles[i].alpha, angles[i].beta);
+            let fa = (v(a + h, b) - v(a - h, b)) / (2.0 * h);
+            let fb = (v(a, b + h) - v(a, b - h)) / (2.0 * h);
+            let scale = 1.0 + ga.abs().max(gb.abs());
+            assert!((fa - ga).abs() < 1e-4 * scale, "alpha {fa} vs {ga}");
+            assert!((fb - gb).abs() < 1e-4 * scale, "beta {fb} vs {gb}");
+            compared += 1;
+        }
+    }
 }

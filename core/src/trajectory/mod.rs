@@ -13,6 +13,8 @@ use thiserror::Error;
 
 use crate::robot::JointAngles;
 
+mod paper;
+
 /// One joint's path: (time s, angle deg) points, times strictly increasing
 /// and the first at 0.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
