@@ -77,8 +77,10 @@ pub struct Pose {
 }
 
 fn unit(deg: f64) -> DVec2 {
-    let (s, c) = deg.to_radians().sin_cos();
-    DVec2::new(c, s)
+    // libm rather than the platform's: the same bits natively and in Wasm,
+    // so that a seed gives the same plan everywhere.
+    let r = deg.to_radians();
+    DVec2::new(libm::cos(r), libm::sin(r))
 }
 
 fn perp(v: DVec2) -> DVec2 {
@@ -156,12 +158,13 @@ impl RobotGeometry {
         // Law of cosines for the elbow angle of the effective arm (a, l).
         let cos_elbow = ((r * r - a * a - l * l) / (2.0 * a * l)).clamp(-1.0, 1.0);
         let elbow = match branch {
-            Branch::Left => cos_elbow.acos(),
-            Branch::Right => -cos_elbow.acos(),
+            Branch::Left => libm::acos(cos_elbow),
+            Branch::Right => -libm::acos(cos_elbow),
         };
-        let alpha = d.y.atan2(d.x) - (l * elbow.sin()).atan2(a + l * elbow.cos());
+        let alpha =
+            libm::atan2(d.y, d.x) - libm::atan2(l * libm::sin(elbow), a + l * libm::cos(elbow));
         // The fibre is off the arm's axis by this angle, seen from the elbow.
-        let offset = self.fibre_mm.y.atan2(self.fibre_mm.x);
+        let offset = libm::atan2(self.fibre_mm.y, self.fibre_mm.x);
         let beta = elbow - offset;
         let alpha_deg = alpha.to_degrees().rem_euclid(360.0);
         let beta_deg = beta.to_degrees().rem_euclid(360.0);

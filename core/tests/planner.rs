@@ -3,7 +3,6 @@
 #[cfg(target_arch = "wasm32")]
 use wasm_bindgen_test::wasm_bindgen_test as test;
 
-use csa_core::planner::completeness;
 use csa_core::verify::{VerifyOptions, verify};
 use csa_core::{
     AssignmentOptions, CapfParams, Configuration, Coordination, FocalPlane, JointAngles, Layout,
@@ -169,53 +168,6 @@ fn bad_input_is_a_typed_error() {
     ));
 }
 
-/// The planner's state on the bench, for the notes: how many robots arrive
-/// over 20 scenarios. `cargo test --release -p csa-core --test planner --
-/// --ignored --nocapture`.
-#[test]
-#[ignore = "a measurement: run with --ignored --nocapture"]
-fn measure_bench_arrivals() {
-    let plane = FocalPlane::bench19();
-    let params = CapfParams {
-        max_time_s: 60.0,
-        ..CapfParams::default()
-    };
-    for coordination in [Coordination::Direct, Coordination::TwoPhase] {
-        let (mut arrived, mut complete) = (0, 0);
-        // The completeness condition against the simulation:
-        // confusion[predicted complete][simulated complete].
-        let mut confusion = [[0usize; 2]; 2];
-        for seed in 0..20 {
-            let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
-            let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
-            let targets = a.final_configuration();
-            let p = plan(&plane, &s.start, &targets, coordination, &params).unwrap();
-            assert!(
-                p.verification.ok,
-                "seed {seed}: {:?}",
-                p.verification.violations
-            );
-            arrived += p.outcome.arrived;
-            complete += usize::from(p.outcome.complete);
-            let fibres: Vec<_> = (0..plane.len())
-                .map(|i| plane.pose(i, targets.angles[i]).fibre)
-                .collect();
-            let predicted = completeness::check(&plane, &fibres, &params)
-                .iter()
-                .all(|v| v.complete);
-            confusion[usize::from(predicted)][usize::from(p.outcome.complete)] += 1;
-        }
-        println!(
-            "{coordination:?}: {arrived} of 380 robots arrived, {complete} of 20 scenarios complete; \
-             condition said complete for {} (simulated complete: {}), incomplete for {} (simulated complete: {})",
-            confusion[1][0] + confusion[1][1],
-            confusion[1][1],
-            confusion[0][0] + confusion[0][1],
-            confusion[0][1]
-        );
-    }
-}
-
 /// The paper's file, read back, is the plan sampled at the temporal step;
 /// that version is verified too (a coarser step could cut a corner).
 #[test]
@@ -260,3 +212,46 @@ fn paper_file_of_a_plan_reads_back_and_verifies() {
             .all(|v| !matches!(v, csa_core::verify::Violation::Speed { .. }))
     );
 }
+
+/// A plan's digest: every path point, rounded to a micro-degree and a
+/// microsecond (FNV-1a).
+fn plan_digest(p: &csa_core::planner::Plan) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |x: f64| {
+        for b in ((x * 1e6).round() as i64).to_le_bytes() {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for r in &p.trajectory.robots {
+        for path in [&r.alpha, &r.beta] {
+            for &(t, a) in &path.points {
+                eat(t);
+                eat(a);
+            }
+        }
+    }
+    h
+}
+
+/// Same seed, same plan: the digest is fixed, so the Node run of these
+/// tests checks that Wasm plans exactly what the native build plans.
+#[test]
+fn same_seed_same_plan_everywhere() {
+    let plane = FocalPlane::new(&Layout::hex(7, 22.4), RobotGeometry::paper_bench());
+    let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, 8)).unwrap();
+    let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
+    let targets = a.final_configuration();
+    let params = CapfParams::default();
+    let p = plan(&plane, &s.start, &targets, Coordination::Direct, &params).unwrap();
+    let q = plan(&plane, &s.start, &targets, Coordination::Direct, &params).unwrap();
+    assert_eq!(plan_digest(&p), plan_digest(&q));
+    println!(
+        "digest {:#x}, complete {}, by field {}",
+        plan_digest(&p),
+        p.outcome.complete,
+        p.outcome.robots.iter().filter(|r| r.by_field).count()
+    );
+    assert_eq!(plan_digest(&p), EXPECTED_HEX7_SEED_8);
+}
+
+const EXPECTED_HEX7_SEED_8: u64 = 0x1f94_18c3_4380_fb05;
