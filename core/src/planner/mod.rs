@@ -74,7 +74,7 @@ impl Default for CapfParams {
             sub_steps: 10,
             hold_margin_mm: crate::collision::REST_CLEARANCE_MM,
             arrival_tolerance_deg: 0.01,
-            max_time_s: 120.0,
+            max_time_s: 40.0,
             deadlock_s: 4.0,
             completeness_tolerance_mm: 0.01,
         }

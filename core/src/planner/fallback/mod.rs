@@ -35,8 +35,10 @@ use crate::robot::JointAngles;
 use crate::trajectory::RobotTrajectory;
 
 mod search;
+mod sweep;
 
 use search::{Goal, search};
+use sweep::Sweep;
 
 /// Orders of precedence tried for a retraction.
 const RETRACT_ORDERS: usize = 6;
@@ -101,9 +103,12 @@ pub(crate) fn resolve(
     for &i in &pending {
         stuck[i] = true;
     }
-    // When each robot's last fallback move ends (s): a cluster touching an
-    // earlier one starts after it.
-    let mut busy_until = vec![t0; n];
+    // Every robot's fallback moves so far: their sweeps and when they end
+    // (s). A move starts once the robot's own previous move and every
+    // earlier-wave move of a neighbour whose sweep it meets have ended; a
+    // later-wave move that meets it waits for it in turn, so two moves that
+    // meet keep their wave order and all others may overlap in time.
+    let mut history: Vec<Vec<(Sweep, f64)>> = (0..n).map(|_| Vec::new()).collect();
     for seeds in groups(plane, &ring(plane, &stuck)) {
         let mut members = vec![false; n];
         for &i in &seeds {
@@ -118,18 +123,30 @@ pub(crate) fn resolve(
                 break;
             }
             if let Some(waves) = attempt(plane, angles, targets, &cluster, margin_mm) {
-                let mut t = cluster
-                    .iter()
-                    .flat_map(|&i| plane.neighbours(i).iter().copied().chain([i]))
-                    .map(|k| busy_until[k])
-                    .fold(t0, f64::max);
                 for wave in &waves {
-                    t = run_wave(plane, wave, paths, angles, t);
+                    let starts: Vec<(f64, Sweep)> = wave
+                        .iter()
+                        .map(|(i, cells)| {
+                            let sweep = Sweep::new(plane, *i, cells);
+                            let own = history[*i].last().map_or(t0, |m| m.1);
+                            let start = plane
+                                .neighbours(*i)
+                                .iter()
+                                .flat_map(|&k| &history[k])
+                                .filter(|m| !m.0.clear_of(&sweep, margin_mm))
+                                .map(|m| m.1)
+                                .fold(own, f64::max);
+                            (start, sweep)
+                        })
+                        .collect();
+                    for ((i, cells), (start, sweep)) in wave.iter().zip(starts) {
+                        let end = run_move(plane, *i, cells, paths, angles, start);
+                        report.end_s = report.end_s.max(end);
+                        history[*i].push((sweep, end));
+                    }
                 }
                 report.waves += waves.len();
-                report.end_s = report.end_s.max(t);
                 for &i in &cluster {
-                    busy_until[i] = t;
                     // Each robot arrives at the end of its own last move.
                     arrival_s[i] = Some(paths[i].alpha.end_s().max(paths[i].beta.end_s()));
                 }
@@ -437,51 +454,49 @@ fn make_way(
     None
 }
 
-/// Appends one wave to `paths` from time `t` (s), every robot at full speed
-/// along its cells; returns when the wave's last robot stops.
-fn run_wave(
+/// Appends robot `i`'s move along `cells` to its path from time `t` (s),
+/// at full speed; returns when it stops.
+fn run_move(
     plane: &FocalPlane,
-    wave: &Wave,
+    i: usize,
+    cells: &[JointAngles],
     paths: &mut [RobotTrajectory],
     angles: &mut [JointAngles],
     t: f64,
 ) -> f64 {
     let g = &plane.geometry;
-    let mut end = t;
-    for (i, cells) in wave {
-        let path = &mut paths[*i];
-        for p in [&mut path.alpha, &mut path.beta] {
-            if p.end_s() < t {
-                let last = p.points.last().expect("paths have a point").1;
-                p.points.push((t, last));
-            }
+    let path = &mut paths[i];
+    for p in [&mut path.alpha, &mut path.beta] {
+        if p.end_s() < t {
+            let last = p.points.last().expect("paths have a point").1;
+            p.points.push((t, last));
         }
-        let mut tk = t;
-        // From where the path really stands (dropped steps leave it up to
-        // 1e-3 degrees from the planned cell).
-        let mut last = path.at(f64::INFINITY);
-        for &next in &cells[1..] {
-            let dt = ((next.alpha - last.alpha).abs() / g.alpha_speed_dps)
-                .max((next.beta - last.beta).abs() / g.beta_speed_dps);
-            // Steps under 1e-4 s (about 1e-3 degrees, a tenth of the arrival
-            // tolerance) are dropped: at a clock of minutes their speed
-            // would be at the mercy of rounding.
-            if dt < 1e-4 {
-                continue;
-            }
-            tk += dt;
-            path.alpha.points.push((tk, next.alpha));
-            path.beta.points.push((tk, next.beta));
-            last = next;
-        }
-        angles[*i] = last;
-        end = end.max(tk);
     }
-    end
+    let mut tk = t;
+    // From where the path really stands (dropped steps leave it up to 1e-3
+    // degrees from the planned cell).
+    let mut last = path.at(f64::INFINITY);
+    for &next in &cells[1..] {
+        let dt = ((next.alpha - last.alpha).abs() / g.alpha_speed_dps)
+            .max((next.beta - last.beta).abs() / g.beta_speed_dps);
+        // Steps under 1e-4 s (about 1e-3 degrees, a tenth of the arrival
+        // tolerance) are dropped: at a clock of minutes their speed would be
+        // at the mercy of rounding.
+        if dt < 1e-4 {
+            continue;
+        }
+        tk += dt;
+        path.alpha.points.push((tk, next.alpha));
+        path.beta.points.push((tk, next.beta));
+        last = next;
+    }
+    angles[i] = last;
+    tk
 }
 
 /// One wave: among `candidates` (in order of precedence), the robots that
-/// find a path to their goal while no robot that can touch them moves.
+/// find a path to their goal with everything else standing still, each
+/// keeping clear of the sweeps of the neighbours already in the wave.
 fn wave(
     plane: &FocalPlane,
     angles: &[JointAngles],
@@ -489,18 +504,23 @@ fn wave(
     goal: impl Fn(usize) -> Goal,
     margin_mm: f64,
 ) -> Vec<(usize, Vec<JointAngles>)> {
-    let mut blocked = vec![false; plane.len()];
-    let mut moves = Vec::new();
+    let mut moves: Vec<(usize, Vec<JointAngles>)> = Vec::new();
+    let mut sweeps: Vec<Sweep> = Vec::new();
     for &i in candidates {
-        if blocked[i] {
+        let Some(path) = search(plane, i, angles, goal(i), margin_mm) else {
             continue;
-        }
-        if let Some(path) = search(plane, i, angles, goal(i), margin_mm) {
-            blocked[i] = true;
-            for &k in plane.neighbours(i) {
-                blocked[k] = true;
-            }
+        };
+        // Neighbours move in the same wave only when their sweeps keep
+        // clear: each path was searched with the other standing at its
+        // start, which its sweep contains.
+        let sweep = Sweep::new(plane, i, &path);
+        let clash = moves
+            .iter()
+            .zip(&sweeps)
+            .any(|((k, _), s)| plane.neighbours(i).contains(k) && !s.clear_of(&sweep, margin_mm));
+        if !clash {
             moves.push((i, path));
+            sweeps.push(sweep);
         }
     }
     moves
