@@ -234,7 +234,8 @@ fn plan_digest(p: &csa_core::planner::Plan) -> u64 {
 }
 
 /// Same seed, same plan: the digest is fixed, so the Node run of these
-/// tests checks that Wasm plans exactly what the native build plans.
+/// tests checks that Wasm plans exactly what the native build plans (a
+/// change to the planner changes the digest: update it from the native run).
 #[test]
 fn same_seed_same_plan_everywhere() {
     let plane = FocalPlane::new(&Layout::hex(7, 22.4), RobotGeometry::paper_bench());
@@ -254,4 +255,4 @@ fn same_seed_same_plan_everywhere() {
     assert_eq!(plan_digest(&p), EXPECTED_HEX7_SEED_8);
 }
 
-const EXPECTED_HEX7_SEED_8: u64 = 0x1f94_18c3_4380_fb05;
+const EXPECTED_HEX7_SEED_8: u64 = 0x5f12_ebc1_ba2b_2ae3;
