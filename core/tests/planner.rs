@@ -84,8 +84,9 @@ fn two_robots_swapping_sides_pass_without_touching() {
 
 #[test]
 fn bench_scenarios_plan_safely() {
-    // The planner does not reach the paper's completeness yet (issue 4 is
-    // open): what must hold already is that nothing it returns collides.
+    // Nothing the planner returns collides; a robot short of its target is
+    // reported with the reason; a complete plan brings every robot exactly
+    // (within the arrival tolerance) onto its target.
     let plane = FocalPlane::bench19();
     let params = CapfParams {
         max_time_s: 40.0,
@@ -110,6 +111,19 @@ fn bench_scenarios_plan_safely() {
             );
             assert!(p.verification.min_clearance_mm >= 0.0);
             assert!(p.outcome.arrived >= 1, "seed {seed}: nobody arrived");
+            let targets = a.final_configuration();
+            for (i, r) in p.outcome.robots.iter().enumerate() {
+                let end = p.trajectory.robots[i].at(f64::INFINITY);
+                let on_target = (end.alpha - targets.angles[i].alpha).abs() < 0.01
+                    && (end.beta - targets.angles[i].beta).abs() < 0.01;
+                assert_eq!(r.arrived, on_target, "seed {seed} robot {}", r.robot);
+                assert_eq!(r.arrived, r.reason.is_none(), "seed {seed}: {r:?}");
+            }
+            assert_eq!(
+                p.outcome.complete,
+                p.outcome.arrived == 19 && p.verification.ok
+            );
+            assert!(p.outcome.modification_rounds <= 5);
             println!(
                 "seed {seed} {coordination:?}: {} of 19 arrived, {:.1} s (bound {:.1} s), min clearance {:.2} mm",
                 p.outcome.arrived,

@@ -1,17 +1,18 @@
-//! The planner: coordination of every robot from its start angles to its
-//! assigned target angles by cooperative artificial potential fields
-//! ([`capf`]), directly or in two phases (the paper's section 3.2), with the
-//! independent safety verification of the result.
+//! The planner: the completeness seeker algorithm. For every robot, from
+//! its start angles to its assigned target angles:
 //!
-//! **A first cut, not yet the paper's CSA** (issue 4 is open): the field,
-//! the safety hold and a simple yielding fallback are here and every plan is
-//! verified, but on 20 bench scenarios (seeds 0-19, optimal assignment,
-//! 60 s) 225 of 380 robots arrive with direct coordination and 193 with
-//! two-phase, and no scenario is complete (`cargo test --release -p
-//! csa-core --test planner -- --ignored --nocapture`). The completeness
-//! condition per neighbourhood is computed ([`completeness`]) but not yet
-//! used. Still to come: the parameter-modification rounds, a fallback that
-//! resolves deadlocks, and the paper's results.
+//! 1. the completeness condition per neighbourhood on the targets, with the
+//!    paper's modification rounds where it fails ([`completeness::seek`]);
+//! 2. coordination by cooperative artificial potential fields (`capf`),
+//!    directly or in two phases (the paper's section 3.2), with the
+//!    per-robot weights from step 1 and a safety hold;
+//! 3. beyond the paper, a fallback (`fallback`) for the robots the field
+//!    leaves short: their cluster folds and redeploys along searched paths;
+//! 4. the independent safety verification of the whole trajectory: a plan
+//!    is reported complete only if every robot arrived and it verifies.
+//!
+//! Where it stands against the paper is in `docs/results.md`; the field,
+//! the condition and every departure from the paper in `docs/algorithm.md`.
 
 mod capf;
 pub mod completeness;
