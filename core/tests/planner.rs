@@ -187,7 +187,7 @@ fn bad_input_is_a_typed_error() {
 #[test]
 fn paper_file_of_a_plan_reads_back_and_verifies() {
     let plane = FocalPlane::bench19();
-    let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, 3)).unwrap();
+    let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, 1)).unwrap();
     let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
     let p = plan(
         &plane,

@@ -314,45 +314,55 @@ pub fn plan(
             (paths, outcomes, offset + go.end_s)
         }
     };
-    let (mut paths, mut outcomes) = (paths, outcomes);
-    let mut end_s = end_s;
-    let mut fallback_waves = 0;
+    let (mut paths, mut outcomes, mut end_s, mut fallback_waves) =
+        finish(plane, paths, outcomes, end_s, &targets, params);
     if outcomes.iter().any(|o| !o.arrived) {
-        end_s = end_s.max(
-            Trajectory {
-                robots: paths.clone(),
-            }
-            .duration_s(),
-        );
-        let mut angles: Vec<JointAngles> = paths.iter().map(|p| p.at(f64::INFINITY)).collect();
-        let mut arrival: Vec<Option<f64>> = outcomes
+        // A second strategy, without the field: fold and deploy the whole
+        // cluster straight from the start configuration.
+        let fresh: Vec<RobotTrajectory> = plane
+            .robots
             .iter()
-            .map(|o| o.arrived.then_some(o.arrival_s))
+            .zip(&start.angles)
+            .map(|(r, a)| RobotTrajectory {
+                robot: r.id,
+                alpha: JointPath::hold(a.alpha),
+                beta: JointPath::hold(a.beta),
+            })
             .collect();
-        let report = fallback::resolve(
-            plane,
-            &mut angles,
-            &targets,
-            &mut paths,
-            &mut arrival,
-            end_s,
-            params.hold_margin_mm * 0.2,
-            params.arrival_tolerance_deg,
-        );
-        fallback_waves = report.waves;
-        end_s = end_s.max(report.end_s);
-        for (i, o) in outcomes.iter_mut().enumerate() {
-            let path = &paths[i];
-            let e = path.at(f64::INFINITY);
-            o.arrived = (e.alpha - targets[i].alpha).abs() < params.arrival_tolerance_deg
-                && (e.beta - targets[i].beta).abs() < params.arrival_tolerance_deg;
-            if let Some(a) = arrival[i] {
-                o.arrival_s = a;
-            }
+        let waiting: Vec<RobotOutcome> = outcomes
+            .iter()
+            .enumerate()
+            .map(|(i, o)| RobotOutcome {
+                arrived: !plane.robots[i].enabled || start.angles[i] == targets[i],
+                arrival_s: 0.0,
+                by_field: false,
+                reason: None,
+                ..o.clone()
+            })
+            .collect();
+        let second = finish(plane, fresh, waiting, 0.0, &targets, params);
+        if second.1.iter().all(|o| o.arrived) {
+            (paths, outcomes, end_s, fallback_waves) = second;
         }
-        for (i, reason) in report.unresolved {
-            outcomes[i].arrived = false;
-            outcomes[i].reason = Some(reason);
+    }
+    // Path length and oscillations (joint-velocity reversals) of the final
+    // paths, whichever strategy made them.
+    for (o, p) in outcomes.iter_mut().zip(&paths) {
+        o.path_deg = 0.0;
+        o.oscillations = 0;
+        for joint in [&p.alpha, &p.beta] {
+            let mut last_sign = 0.0;
+            for w in joint.points.windows(2) {
+                let d = w[1].1 - w[0].1;
+                o.path_deg += d.abs();
+                if d.abs() > 1e-6 {
+                    let sign = d.signum();
+                    if last_sign != 0.0 && sign != last_sign {
+                        o.oscillations += 1;
+                    }
+                    last_sign = sign;
+                }
+            }
         }
     }
     let trajectory = Trajectory { robots: paths };
@@ -394,6 +404,59 @@ pub fn plan(
         outcome,
         verification,
     })
+}
+
+/// Runs the fallback on what the field left short, if anything: the paths,
+/// outcomes, end time (s) and fallback waves.
+fn finish(
+    plane: &FocalPlane,
+    mut paths: Vec<RobotTrajectory>,
+    mut outcomes: Vec<RobotOutcome>,
+    mut end_s: f64,
+    targets: &[JointAngles],
+    params: &CapfParams,
+) -> (Vec<RobotTrajectory>, Vec<RobotOutcome>, f64, usize) {
+    if outcomes.iter().all(|o| o.arrived) {
+        return (paths, outcomes, end_s, 0);
+    }
+    end_s = end_s.max(
+        Trajectory {
+            robots: paths.clone(),
+        }
+        .duration_s(),
+    );
+    let mut angles: Vec<JointAngles> = paths.iter().map(|p| p.at(f64::INFINITY)).collect();
+    let mut arrival: Vec<Option<f64>> = outcomes
+        .iter()
+        .map(|o| o.arrived.then_some(o.arrival_s))
+        .collect();
+    // The fallback's cells keep a fifth of the hold margin: its moves are
+    // searched with everything in reach standing still, and the verifier
+    // has the last word.
+    let report = fallback::resolve(
+        plane,
+        &mut angles,
+        targets,
+        &mut paths,
+        &mut arrival,
+        end_s,
+        params.hold_margin_mm * 0.2,
+        params.arrival_tolerance_deg,
+    );
+    end_s = end_s.max(report.end_s);
+    for (i, o) in outcomes.iter_mut().enumerate() {
+        let e = paths[i].at(f64::INFINITY);
+        o.arrived = (e.alpha - targets[i].alpha).abs() < params.arrival_tolerance_deg
+            && (e.beta - targets[i].beta).abs() < params.arrival_tolerance_deg;
+        if let Some(a) = arrival[i] {
+            o.arrival_s = a;
+        }
+    }
+    for (i, reason) in report.unresolved {
+        outcomes[i].arrived = false;
+        outcomes[i].reason = Some(reason);
+    }
+    (paths, outcomes, end_s, report.waves)
 }
 
 /// `b` after `a`, its times shifted by `offset` (s).

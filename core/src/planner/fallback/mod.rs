@@ -109,66 +109,166 @@ pub(crate) fn resolve(
     // later-wave move that meets it waits for it in turn, so two moves that
     // meet keep their wave order and all others may overlap in time.
     let mut history: Vec<Vec<(Sweep, f64)>> = (0..n).map(|_| Vec::new()).collect();
+    let at_target = |i: usize, a: &[JointAngles]| {
+        (a[i].alpha - targets[i].alpha).abs() < tolerance_deg
+            && (a[i].beta - targets[i].beta).abs() < tolerance_deg
+    };
     for seeds in groups(plane, &ring(plane, &stuck)) {
-        let mut members = vec![false; n];
-        for &i in &seeds {
-            members[i] = true;
-        }
-        let mut done = false;
-        for _ in 0..=CLUSTER_GROWTH {
-            let cluster: Vec<usize> = (0..n)
-                .filter(|&i| members[i] && plane.robots[i].enabled)
+        let mut found = find_attempt(plane, angles, targets, &seeds, margin_mm);
+        if found.is_none() {
+            // No fold-and-deploy from here: send whoever can go straight to
+            // its target, then try again from the new configuration.
+            let enabled: Vec<usize> = seeds
+                .iter()
+                .copied()
+                .filter(|&i| plane.robots[i].enabled)
                 .collect();
-            if cluster.len() > MAX_CLUSTER {
-                break;
-            }
-            if let Some(waves) = attempt(plane, angles, targets, &cluster, margin_mm) {
-                for wave in &waves {
-                    let starts: Vec<(f64, Sweep)> = wave
-                        .iter()
-                        .map(|(i, cells)| {
-                            let sweep = Sweep::new(plane, *i, cells);
-                            let own = history[*i].last().map_or(t0, |m| m.1);
-                            let start = plane
-                                .neighbours(*i)
-                                .iter()
-                                .flat_map(|&k| &history[k])
-                                .filter(|m| !m.0.clear_of(&sweep, margin_mm))
-                                .map(|m| m.1)
-                                .fold(own, f64::max);
-                            (start, sweep)
-                        })
-                        .collect();
-                    for ((i, cells), (start, sweep)) in wave.iter().zip(starts) {
-                        let end = run_move(plane, *i, cells, paths, angles, start);
-                        report.end_s = report.end_s.max(end);
-                        history[*i].push((sweep, end));
+            let direct = straight_waves(plane, angles, targets, &enabled, margin_mm);
+            if !direct.is_empty() {
+                report.waves += direct.len();
+                schedule(
+                    plane,
+                    &direct,
+                    paths,
+                    angles,
+                    &mut history,
+                    t0,
+                    margin_mm,
+                    &mut report,
+                );
+                for &i in &enabled {
+                    if at_target(i, angles) {
+                        arrival_s[i] = Some(paths[i].alpha.end_s().max(paths[i].beta.end_s()));
                     }
                 }
-                report.waves += waves.len();
-                for &i in &cluster {
-                    // Each robot arrives at the end of its own last move.
-                    arrival_s[i] = Some(paths[i].alpha.end_s().max(paths[i].beta.end_s()));
-                }
-                done = true;
-                break;
+                found = find_attempt(plane, angles, targets, &seeds, margin_mm);
             }
-            members = ring(plane, &members);
         }
-        if !done {
-            for &i in &seeds {
-                if stuck[i] {
-                    report.unresolved.push((
-                        i,
-                        "deadlocked, and no collision-free way to its target was found \
-                         with the robots around it folded and redeployed"
-                            .to_string(),
-                    ));
-                }
+        if let Some((cluster, waves)) = found {
+            report.waves += waves.len();
+            schedule(
+                plane,
+                &waves,
+                paths,
+                angles,
+                &mut history,
+                t0,
+                margin_mm,
+                &mut report,
+            );
+            for &i in &cluster {
+                // Each robot arrives at the end of its own last move.
+                arrival_s[i] = Some(paths[i].alpha.end_s().max(paths[i].beta.end_s()));
+            }
+            continue;
+        }
+        for &i in &seeds {
+            if plane.robots[i].enabled && !at_target(i, angles) {
+                report.unresolved.push((
+                    i,
+                    "deadlocked, and no collision-free way to its target was found \
+                     with the robots around it folded and redeployed"
+                        .to_string(),
+                ));
             }
         }
     }
     report
+}
+
+/// The cluster grown from `seeds` (one ring at most) whose fold-and-deploy
+/// attempt succeeds, with its waves.
+fn find_attempt(
+    plane: &FocalPlane,
+    angles: &[JointAngles],
+    targets: &[JointAngles],
+    seeds: &[usize],
+    margin_mm: f64,
+) -> Option<(Vec<usize>, Vec<Wave>)> {
+    let n = plane.len();
+    let mut members = vec![false; n];
+    for &i in seeds {
+        members[i] = true;
+    }
+    for _ in 0..=CLUSTER_GROWTH {
+        let cluster: Vec<usize> = (0..n)
+            .filter(|&i| members[i] && plane.robots[i].enabled)
+            .collect();
+        if cluster.len() > MAX_CLUSTER {
+            return None;
+        }
+        if let Some(waves) = attempt(plane, angles, targets, &cluster, margin_mm) {
+            return Some((cluster, waves));
+        }
+        members = ring(plane, &members);
+    }
+    None
+}
+
+/// Waves that send robots of `cluster` straight to their targets while any
+/// can go (possibly none).
+fn straight_waves(
+    plane: &FocalPlane,
+    angles: &[JointAngles],
+    targets: &[JointAngles],
+    cluster: &[usize],
+    margin_mm: f64,
+) -> Vec<Wave> {
+    let mut now = angles.to_vec();
+    let mut waves = Vec::new();
+    for _ in 0..cluster.len() {
+        let todo: Vec<usize> = cluster
+            .iter()
+            .copied()
+            .filter(|&i| now[i] != targets[i])
+            .collect();
+        let moves = wave(plane, &now, &todo, |i| Goal::Exact(targets[i]), margin_mm);
+        if moves.is_empty() {
+            break;
+        }
+        for (i, cells) in &moves {
+            now[*i] = *cells.last().expect("a path has its end");
+        }
+        waves.push(moves);
+    }
+    waves
+}
+
+/// Appends `waves` to the paths, each move as early as the sweeps allow
+/// (see `history` in [`resolve`]).
+#[allow(clippy::too_many_arguments)]
+fn schedule(
+    plane: &FocalPlane,
+    waves: &[Wave],
+    paths: &mut [RobotTrajectory],
+    angles: &mut [JointAngles],
+    history: &mut [Vec<(Sweep, f64)>],
+    t0: f64,
+    margin_mm: f64,
+    report: &mut Report,
+) {
+    for wave in waves {
+        let starts: Vec<(f64, Sweep)> = wave
+            .iter()
+            .map(|(i, cells)| {
+                let sweep = Sweep::new(plane, *i, cells);
+                let own = history[*i].last().map_or(t0, |m| m.1);
+                let start = plane
+                    .neighbours(*i)
+                    .iter()
+                    .flat_map(|&k| &history[k])
+                    .filter(|m| !m.0.clear_of(&sweep, margin_mm))
+                    .map(|m| m.1)
+                    .fold(own, f64::max);
+                (start, sweep)
+            })
+            .collect();
+        for ((i, cells), (start, sweep)) in wave.iter().zip(starts) {
+            let end = run_move(plane, *i, cells, paths, angles, start);
+            report.end_s = report.end_s.max(end);
+            history[*i].push((sweep, end));
+        }
+    }
 }
 
 /// The robots marked and every robot that can touch one of them.
