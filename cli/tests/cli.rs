@@ -85,3 +85,38 @@ fn assign_prints_the_fields_users_script_against() {
     assert!(v["targets_assigned"].as_u64().unwrap() >= 17);
     assert!(v["source"]["fingerprint"].as_str().unwrap().len() == 16);
 }
+
+#[test]
+fn experiment_reports_completeness_safety_and_the_condition() {
+    let (code, out, err) = csa(&[
+        "experiment",
+        "--layout",
+        "hex:7",
+        "--scenarios",
+        "2",
+        "--seed",
+        "8",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["robots"], 7);
+    assert_eq!(v["scenarios"], 2);
+    assert_eq!(v["unsafe"], 0);
+    let rounds: u64 = v["modification_rounds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r.as_u64().unwrap())
+        .sum();
+    assert_eq!(rounds, 2, "one entry per scenario");
+    let m = &v["neighbourhood_confusion"];
+    let cells: u64 = ["predicted_complete", "predicted_incomplete"]
+        .iter()
+        .flat_map(|p| ["field_complete", "field_incomplete"].map(|f| m[p][f].as_u64().unwrap()))
+        .sum();
+    assert_eq!(cells, 14, "one verdict per neighbourhood and scenario");
+    let (code, _, err) = csa(&["experiment", "--coordination", "sideways"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("unknown coordination"), "{err}");
+}
