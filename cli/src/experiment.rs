@@ -205,9 +205,13 @@ pub fn run(args: &Args) -> Result<(), String> {
             m[0][0]
         );
     }
-    println!(
-        "complete plans: mean coordination {coordination_s:.1} s, {ratio:.2}x the kinematic lower bound"
-    );
+    if complete.is_empty() {
+        println!("complete plans: none");
+    } else {
+        println!(
+            "complete plans: mean coordination {coordination_s:.1} s, {ratio:.2}x the kinematic lower bound"
+        );
+    }
     println!("plan and verify: median {median_ms:.1} ms per scenario; {wall_s:.1} s wall");
     Ok(())
 }
