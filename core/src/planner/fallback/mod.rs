@@ -113,6 +113,22 @@ pub(crate) fn resolve(
         (a[i].alpha - targets[i].alpha).abs() < tolerance_deg
             && (a[i].beta - targets[i].beta).abs() < tolerance_deg
     };
+    // Schedules waves and marks every robot they bring to its target as
+    // arrived at the end of its own last move.
+    let apply = |waves: &[Wave],
+                 paths: &mut [RobotTrajectory],
+                 angles: &mut [JointAngles],
+                 history: &mut [Vec<(Sweep, f64)>],
+                 arrival_s: &mut [Option<f64>],
+                 report: &mut Report| {
+        report.waves += waves.len();
+        schedule(plane, waves, paths, angles, history, t0, margin_mm, report);
+        for (i, _) in waves.iter().flatten() {
+            if at_target(*i, angles) {
+                arrival_s[*i] = Some(paths[*i].alpha.end_s().max(paths[*i].beta.end_s()));
+            }
+        }
+    };
     for seeds in groups(plane, &ring(plane, &stuck)) {
         let mut found = find_attempt(plane, angles, targets, &seeds, margin_mm);
         if found.is_none() {
@@ -125,41 +141,12 @@ pub(crate) fn resolve(
                 .collect();
             let direct = straight_waves(plane, angles, targets, &enabled, margin_mm);
             if !direct.is_empty() {
-                report.waves += direct.len();
-                schedule(
-                    plane,
-                    &direct,
-                    paths,
-                    angles,
-                    &mut history,
-                    t0,
-                    margin_mm,
-                    &mut report,
-                );
-                for &i in &enabled {
-                    if at_target(i, angles) {
-                        arrival_s[i] = Some(paths[i].alpha.end_s().max(paths[i].beta.end_s()));
-                    }
-                }
+                apply(&direct, paths, angles, &mut history, arrival_s, &mut report);
                 found = find_attempt(plane, angles, targets, &seeds, margin_mm);
             }
         }
-        if let Some((cluster, waves)) = found {
-            report.waves += waves.len();
-            schedule(
-                plane,
-                &waves,
-                paths,
-                angles,
-                &mut history,
-                t0,
-                margin_mm,
-                &mut report,
-            );
-            for &i in &cluster {
-                // Each robot arrives at the end of its own last move.
-                arrival_s[i] = Some(paths[i].alpha.end_s().max(paths[i].beta.end_s()));
-            }
+        if let Some((_, waves)) = found {
+            apply(&waves, paths, angles, &mut history, arrival_s, &mut report);
             continue;
         }
         for &i in &seeds {
