@@ -1,68 +1,24 @@
 //! `csa assign`: draw or read targets and assign them to the robots.
 
 use csa_core::assignment::Conflict;
-use csa_core::scenario::plane_radius_mm;
-use csa_core::targets::catalog::CatalogReport;
-use csa_core::{
-    AssignmentOptions, Catalog, Configuration, Distribution, Field, FocalPlane, Park, PlateScale,
-    ReachOptions, Scenario, ScenarioSpec, SiteKind, StartKind, Strategy, Target, assign,
-};
+use csa_core::{AssignmentOptions, FocalPlane, assign};
 use serde_json::json;
 
-use crate::layout;
+use crate::inputs::{self, AssignArgs, PlaneArgs, TargetArgs};
 
 /// Assign targets to robots: the paper's random scenarios (one reachable
 /// target per robot) or a sky catalog projected onto the focal plane.
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Examples:\n  csa assign --layout bench19 --targets uniform --seed 1\n  csa assign --layout hex:500 --targets normal --seed 7 --strategy nearest --json\n  csa assign --layout bench19 --targets catalog:lrg.csv --field-centre 150.1,2.2 --plate-scale lco"
+    after_help = "Examples:\n  csa assign --layout bench19 --targets uniform --seed 1\n  csa assign --layout hex:500 --targets normal --seed 7 --assignment nearest --json\n  csa assign --layout bench19 --targets catalog:lrg.csv --field-centre 150.1,2.2 --plate-scale lco"
 )]
 pub struct Args {
-    /// `bench19`, `hex:N`, or a layout CSV file.
-    #[arg(long, default_value = "bench19")]
-    layout: String,
-    /// Robot geometry preset: `bench` or `sdss-v`.
-    #[arg(long, default_value = "bench")]
-    geometry: String,
-    /// `uniform`, `normal` (a scenario per seed), or `catalog:FILE.csv`.
-    #[arg(long, default_value = "uniform")]
-    targets: String,
-    /// Seed of the scenario.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Start configuration of a scenario: `previous` or `folded`.
-    #[arg(long, default_value = "previous")]
-    start: String,
-    /// `optimal`, `nearest` or `max-distribution`.
-    #[arg(long, default_value = "optimal")]
-    strategy: String,
-    /// Robots without a target: `fold` or `stay`.
-    #[arg(long, default_value = "fold")]
-    park: String,
-    /// Field centre for a catalog, `RA,DEC` in degrees.
-    #[arg(long, value_name = "RA,DEC")]
-    field_centre: Option<String>,
-    /// Plate scale for a catalog: `apo`, `lco` or mm per degree.
-    #[arg(long, default_value = "apo")]
-    plate_scale: String,
-    /// Field rotation for a catalog (degrees, counter-clockwise).
-    #[arg(long, default_value_t = 0.0)]
-    rotation: f64,
-    /// Robot ids to mark disabled (comma separated).
-    #[arg(long, value_delimiter = ',')]
-    disabled: Vec<u32>,
-    /// Apply the paper's disabled-robot side constraint.
-    #[arg(long)]
-    disabled_far_side: bool,
-    /// Smallest distance between adjacent assigned fibres (mm).
-    #[arg(long, default_value_t = csa_core::assignment::DEFAULT_ENVELOPE_MM)]
-    envelope: f64,
-    /// The most matching-and-repair rounds.
-    #[arg(long, default_value_t = csa_core::assignment::DEFAULT_MAX_ROUNDS)]
-    rounds: usize,
-    /// Stop the rounds after this many in a row without a better outcome.
-    #[arg(long, default_value_t = csa_core::assignment::DEFAULT_PATIENCE_ROUNDS)]
-    patience: usize,
+    #[command(flatten)]
+    plane: PlaneArgs,
+    #[command(flatten)]
+    targets: TargetArgs,
+    #[command(flatten)]
+    assignment: AssignArgs,
     /// Run this many scenarios (seeds SEED, SEED+1, ...) and print a summary.
     #[arg(long, default_value_t = 1)]
     trials: u64,
@@ -72,37 +28,14 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<(), String> {
-    let geometry = layout::geometry(&args.geometry)?;
-    let layout = layout::load(&args.layout)?
-        .with_kind(&args.disabled, SiteKind::Disabled)
-        .map_err(|unknown| format!("no robot with id {unknown:?} in the layout"))?;
-    let plane = FocalPlane::new(&layout, geometry);
-    let strategy = Strategy::parse(&args.strategy).ok_or_else(|| {
-        format!(
-            "unknown strategy {:?}; expected optimal, nearest or max-distribution",
-            args.strategy
-        )
-    })?;
-    let park = match args.park.as_str() {
-        "fold" => Park::Fold,
-        "stay" => Park::Stay,
-        other => return Err(format!("unknown park {other:?}; expected fold or stay")),
-    };
-    let reach = ReachOptions {
-        disabled_far_side: args.disabled_far_side,
-    };
-    let options = AssignmentOptions {
-        strategy,
-        park,
-        envelope_mm: args.envelope,
-        reach,
-        max_rounds: args.rounds.max(1),
-        patience_rounds: args.patience.max(1),
-    };
+    let plane = args.plane.plane()?;
+    let options = args.assignment.options()?;
+    let strategy = options.strategy;
     if args.trials > 1 {
-        return run_trials(args, &plane, &reach, &options);
+        return run_trials(args, &plane, &options);
     }
-    let (start, targets, source) = targets(args, args.seed, &plane, &reach)?;
+    let (start, targets, source) =
+        inputs::targets(&args.targets, args.targets.seed, &plane, &options)?;
     let a = assign(&plane, &start, &targets, &options).map_err(|e| e.to_string())?;
     let collisions = plane.collisions(&a.final_configuration()).len();
     if args.json {
@@ -169,19 +102,15 @@ fn describe(c: &Conflict) -> String {
 
 /// Many scenarios: how often the assignment is complete, how many targets it
 /// keeps, how long it takes (wall clock, this machine, one thread).
-fn run_trials(
-    args: &Args,
-    plane: &FocalPlane,
-    reach: &ReachOptions,
-    options: &AssignmentOptions,
-) -> Result<(), String> {
-    if args.targets.starts_with("catalog:") {
+fn run_trials(args: &Args, plane: &FocalPlane, options: &AssignmentOptions) -> Result<(), String> {
+    if args.targets.targets.starts_with("catalog:") {
         return Err("--trials draws scenarios; it does not apply to a catalog".into());
     }
     let (mut complete, mut kept, mut wanted, mut collisions) = (0u64, 0usize, 0usize, 0usize);
     let (mut total_ms, mut max_ms, mut effort) = (0.0f64, 0.0f64, 0.0f64);
-    for seed in args.seed..args.seed + args.trials {
-        let (start, targets, _) = targets(args, seed, plane, reach)?;
+    let first = args.targets.seed;
+    for seed in first..first + args.trials {
+        let (start, targets, _) = inputs::targets(&args.targets, seed, plane, options)?;
         let clock = std::time::Instant::now();
         let a =
             assign(plane, &start, &targets, options).map_err(|e| format!("seed {seed}: {e}"))?;
@@ -199,7 +128,7 @@ fn run_trials(
         "trials": args.trials,
         "robots": plane.len(),
         "strategy": options.strategy.as_str(),
-        "targets": args.targets,
+        "targets": args.targets.targets,
         "complete": complete,
         "targets_kept": kept,
         "targets_wanted": wanted,
@@ -215,7 +144,7 @@ fn run_trials(
             "{} scenarios of {} robots ({}, {}): {} complete, {} of {} targets kept, {} collisions; mean effort {:.1} s; {:.2} ms mean, {:.2} ms max per assignment",
             args.trials,
             plane.len(),
-            args.targets,
+            args.targets.targets,
             options.strategy.as_str(),
             complete,
             kept,
@@ -227,77 +156,4 @@ fn run_trials(
         );
     }
     Ok(())
-}
-
-fn targets(
-    args: &Args,
-    seed: u64,
-    plane: &FocalPlane,
-    reach: &ReachOptions,
-) -> Result<(Configuration, Vec<Target>, serde_json::Value), String> {
-    if let Some(path) = args.targets.strip_prefix("catalog:") {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
-        let catalog = Catalog::from_csv(&text).map_err(|e| format!("{path}: {e}"))?;
-        let centre = args
-            .field_centre
-            .as_deref()
-            .ok_or("a catalog needs --field-centre RA,DEC")?;
-        let (ra, dec) = centre
-            .split_once(',')
-            .and_then(|(r, d)| Some((r.trim().parse::<f64>().ok()?, d.trim().parse::<f64>().ok()?)))
-            .filter(|(r, d)| r.is_finite() && d.is_finite() && (-90.0..=90.0).contains(d))
-            .ok_or_else(|| format!("--field-centre {centre:?}: expected RA,DEC in degrees"))?;
-        let scale = PlateScale::parse(&args.plate_scale).ok_or_else(|| {
-            format!(
-                "--plate-scale {:?}: expected apo, lco or mm per degree",
-                args.plate_scale
-            )
-        })?;
-        let mut field = if scale == PlateScale::LCO {
-            Field::lco(ra, dec)
-        } else {
-            Field::apo(ra, dec)
-        };
-        field.plate_scale = scale;
-        field.rotation_deg = args.rotation;
-        let start = Configuration::folded(plane.len());
-        let (targets, report): (Vec<Target>, CatalogReport) =
-            catalog.reachable_targets(&field, plane, &start, reach);
-        let source = json!({ "kind": "catalog", "file": path, "report": report });
-        return Ok((start, targets, source));
-    }
-    let radius = plane_radius_mm(plane);
-    let distribution = match args.targets.as_str() {
-        "uniform" => Distribution::uniform_for(radius),
-        "normal" => Distribution::normal_for(radius),
-        other => {
-            return Err(format!(
-                "unknown targets {other:?}; expected uniform, normal or catalog:FILE.csv"
-            ));
-        }
-    };
-    let start = match args.start.as_str() {
-        "previous" => StartKind::Previous,
-        "folded" => StartKind::Folded,
-        other => {
-            return Err(format!(
-                "unknown start {other:?}; expected previous or folded"
-            ));
-        }
-    };
-    let spec = ScenarioSpec {
-        distribution,
-        start,
-        envelope_mm: args.envelope,
-        ..ScenarioSpec::uniform(plane, seed)
-    };
-    let s = Scenario::generate(plane, &spec).map_err(|e| e.to_string())?;
-    let source = json!({
-        "kind": args.targets,
-        "seed": seed,
-        "draws": s.draws,
-        "rejected_draws": s.rejected_draws,
-        "fingerprint": format!("{:016x}", s.fingerprint()),
-    });
-    Ok((s.start, s.targets, source))
 }

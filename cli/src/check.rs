@@ -1,34 +1,31 @@
-//! `csa check`: verify a controller trajectory file independently.
+//! `csa check`: verify a plan file or a controller trajectory file
+//! independently of the planner that made it.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use csa_core::verify::{VerifyOptions, verify};
-use csa_core::{Configuration, FocalPlane, SiteKind, Trajectory};
+use csa_core::{Configuration, PlanDocument, Trajectory};
 use serde_json::json;
 
-use crate::layout;
+use crate::inputs::PlaneArgs;
 
-/// Verify a positioner controller trajectory (JSON) against a focal plane:
-/// arm collisions over the whole motion, fiducials, joint ranges, speeds.
-/// Robots not in the file stay folded; robots in it start at their first
-/// points. Exits 1 on any violation.
+/// Verify a plan file (`csa plan --out`) or a positioner controller
+/// trajectory (JSON) against a focal plane: arm collisions over the whole
+/// motion, fiducials, joint ranges, speeds. A plan file carries its start
+/// configuration and must have been made for this plane; in a controller
+/// file, robots not in the file stay folded and robots in it start at
+/// their first points. Exits 1 on any violation.
 #[derive(Debug, clap::Args)]
 #[command(
-    after_help = "Examples:\n  csa check moves.json --layout bench19\n  csa check moves.json --layout plane.csv --geometry sdss-v --json"
+    after_help = "Examples:\n  csa check plan.json --layout bench19\n  csa check moves.json --layout bench19\n  csa check moves.json --layout plane.csv --geometry sdss-v --json"
 )]
 pub struct Args {
-    /// The controller trajectory: {"<id>": {"alpha": [[deg, s], ...], "beta": [[deg, s], ...]}}.
+    /// A plan file, or a controller trajectory:
+    /// {"<id>": {"alpha": [[deg, s], ...], "beta": [[deg, s], ...]}}.
     file: PathBuf,
-    /// `bench19`, `hex:N`, or a layout CSV file.
-    #[arg(long, default_value = "bench19")]
-    layout: String,
-    /// Robot geometry preset: `bench` or `sdss-v`.
-    #[arg(long, default_value = "bench")]
-    geometry: String,
-    /// Robot ids that are disabled (comma separated).
-    #[arg(long, value_delimiter = ',')]
-    disabled: Vec<u32>,
+    #[command(flatten)]
+    plane: PlaneArgs,
     /// The most an arm point may move between two checks near contact (mm).
     #[arg(long, default_value_t = 0.05)]
     step: f64,
@@ -38,26 +35,34 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> Result<ExitCode, String> {
-    let geometry = layout::geometry(&args.geometry)?;
-    let layout = layout::load(&args.layout)?
-        .with_kind(&args.disabled, SiteKind::Disabled)
-        .map_err(|unknown| format!("no robot with id {unknown:?} in the layout"))?;
-    let plane = FocalPlane::new(&layout, geometry);
+    let plane = args.plane.plane()?;
     let path = args.file.display();
     let text = std::fs::read_to_string(&args.file).map_err(|e| format!("{path}: {e}"))?;
-    let trajectory = Trajectory::from_controller_json(&text).map_err(|e| format!("{path}: {e}"))?;
     if !(args.step.is_finite() && args.step > 0.0) {
         return Err(format!(
             "--step must be a positive number of mm, got {}",
             args.step
         ));
     }
-    let mut start = Configuration::folded(plane.len());
-    for r in &trajectory.robots {
-        if let Some(i) = plane.index_of(r.robot) {
-            start.angles[i] = r.at(0.0);
+    let is_plan = serde_json::from_str::<serde_json::Value>(&text)
+        .ok()
+        .is_some_and(|v| v.get("format").is_some());
+    let (start, trajectory) = if is_plan {
+        let doc = PlanDocument::from_json(&text).map_err(|e| format!("{path}: {e}"))?;
+        doc.check_plane(&plane)
+            .map_err(|e| format!("{path}: {e} (--layout {})", args.plane.layout))?;
+        (doc.start, doc.plan.trajectory)
+    } else {
+        let trajectory =
+            Trajectory::from_controller_json(&text).map_err(|e| format!("{path}: {e}"))?;
+        let mut start = Configuration::folded(plane.len());
+        for r in &trajectory.robots {
+            if let Some(i) = plane.index_of(r.robot) {
+                start.angles[i] = r.at(0.0);
+            }
         }
-    }
+        (start, trajectory)
+    };
     let options = VerifyOptions {
         max_step_mm: args.step,
         ..VerifyOptions::default()

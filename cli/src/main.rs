@@ -1,13 +1,14 @@
 //! `csa`: the command line of the completeness seeker algorithm.
 //!
-//! At this stage it inspects and writes focal-plane layouts and assigns
-//! targets; planning, checking, experiments and benchmarks come with the
-//! planner.
+//! Layouts, target assignment, planning, independent checking, the seed
+//! paper's experiments (sharded and resumable) and benchmarks.
 
 mod assign;
 mod check;
 mod experiment;
+mod inputs;
 mod layout;
+mod plan;
 
 use std::process::ExitCode;
 
@@ -28,6 +29,7 @@ struct Cli {
 enum Command {
     Layout(layout::Args),
     Assign(assign::Args),
+    Plan(plan::Args),
     Check(check::Args),
     Experiment(experiment::Args),
 }
@@ -37,6 +39,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Layout(args) => layout::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Assign(args) => assign::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Plan(args) => plan::run(&args),
         Command::Check(args) => check::run(&args),
         Command::Experiment(args) => experiment::run(&args).map(|()| ExitCode::SUCCESS),
     };

@@ -50,7 +50,7 @@ pub use focal_plane::{
 };
 pub use kinematics::{Branch, IkError, Pose};
 pub use layout::{Layout, LayoutError, LayoutErrorKind, ParseOptions, Site, SiteKind};
-pub use planner::{CapfParams, Coordination, Outcome, Plan, PlanError, plan};
+pub use planner::{CapfParams, Coordination, Outcome, Plan, PlanDocument, PlanError, plan};
 pub use reachability::{Reach, ReachOptions, Reachability};
 pub use robot::{JointAngles, JointRange, RobotGeometry};
 pub use scenario::{Scenario, ScenarioError, ScenarioSpec, StartKind};

@@ -140,7 +140,9 @@ pub enum Violation {
 pub struct VerifyReport {
     /// No violation at all.
     pub ok: bool,
-    /// The smallest clearance found over the motion (mm).
+    /// The smallest clearance found over the motion (mm; infinite, `null`
+    /// in JSON, when nothing can touch).
+    #[serde(with = "unbounded_mm")]
     pub min_clearance_mm: f64,
     /// When (s).
     pub min_clearance_t_s: f64,
@@ -341,4 +343,22 @@ fn moves(path: &JointPath, at_deg: f64, tolerance_deg: f64) -> bool {
     path.points
         .iter()
         .any(|&(_, a)| (a - at_deg).abs() > tolerance_deg)
+}
+
+/// A clearance that is infinite when nothing can touch: JSON has no
+/// infinity, so it is written as `null` and read back as infinity.
+pub(crate) mod unbounded_mm {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f64(*v)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::INFINITY))
+    }
 }

@@ -16,7 +16,10 @@
 
 mod capf;
 pub mod completeness;
+pub mod document;
 mod fallback;
+
+pub use document::{DocumentError, PlanDocument};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -28,7 +31,10 @@ use crate::verify::{VerifyOptions, VerifyReport, verify};
 
 /// The CAPF's parameters (the paper's lambda_1..3, D and d, its Table 1
 /// steps), with the integration's own.
+// Defaults for missing keys, so a parameter file names only what it
+// changes; unknown keys are an error, so a typo is not silently ignored.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct CapfParams {
     /// Attractive weight lambda_1.
     pub l1: f64,
@@ -212,7 +218,9 @@ pub struct Outcome {
     /// Coordination time over the lower bound (1 when nothing moves).
     pub time_ratio: f64,
     /// The smallest clearance between arms (and fiducials) over the whole
-    /// motion, from the verification (mm).
+    /// motion, from the verification (mm; infinite, `null` in JSON, when
+    /// nothing can touch).
+    #[serde(with = "crate::verify::unbounded_mm")]
     pub min_clearance_mm: f64,
     /// The most modification rounds any neighbourhood needed (0 to 5).
     pub modification_rounds: usize,
