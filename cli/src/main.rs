@@ -8,6 +8,7 @@ mod check;
 mod experiment;
 mod inputs;
 mod layout;
+mod merge;
 mod plan;
 
 use std::process::ExitCode;
@@ -32,6 +33,7 @@ enum Command {
     Plan(plan::Args),
     Check(check::Args),
     Experiment(experiment::Args),
+    Merge(merge::Args),
 }
 
 fn main() -> ExitCode {
@@ -42,6 +44,7 @@ fn main() -> ExitCode {
         Command::Plan(args) => plan::run(&args),
         Command::Check(args) => check::run(&args),
         Command::Experiment(args) => experiment::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Merge(args) => merge::run(&args).map(|()| ExitCode::SUCCESS),
     };
     result.unwrap_or_else(|message| {
         eprintln!("csa: {message}");

@@ -86,37 +86,321 @@ fn assign_prints_the_fields_users_script_against() {
     assert!(v["source"]["fingerprint"].as_str().unwrap().len() == 16);
 }
 
+/// A fresh directory for one test's files.
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("csa-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A results file's records without their wall-clock times, in suite order.
+fn records(path: &std::path::Path) -> Vec<serde_json::Value> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut rs: Vec<serde_json::Value> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v.as_object_mut().unwrap().remove("timing");
+            v
+        })
+        .collect();
+    rs.sort_by_key(|r| (r["case"].as_str().unwrap().to_string(), r["seed"].as_u64()));
+    rs
+}
+
 #[test]
-fn experiment_reports_completeness_safety_and_the_condition() {
-    let (code, out, err) = csa(&[
+fn plan_prints_the_fields_users_script_against_and_its_file_checks() {
+    let dir = temp_dir("plan");
+    let out = dir.join("plan.json");
+    let fps = dir.join("moves.json");
+    let (code, stdout, err) = csa(&[
+        "plan",
+        "--layout",
+        "bench19",
+        "--seed",
+        "1",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+        "--fps",
+        fps.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["robots"], 19);
+    assert_eq!(v["targets_assigned"], 19);
+    assert_eq!(v["complete"], true);
+    assert_eq!(v["arrived"], 19);
+    assert_eq!(v["collisions"], 0);
+    for key in [
+        "min_clearance_mm",
+        "coordination_time_s",
+        "lower_bound_s",
+        "planning_ms",
+    ] {
+        assert!(v[key].as_f64().is_some_and(|x| x > 0.0), "{key}: {v}");
+    }
+    assert!(v["modification_rounds"].as_u64().is_some_and(|r| r <= 5));
+    assert!(
+        v["coordination_time_s"].as_f64() >= v["lower_bound_s"].as_f64(),
+        "{v}"
+    );
+    // The plan file and the controller file verify on the plane they were made for.
+    for file in [&out, &fps] {
+        let (code, stdout, err) = csa(&["check", file.to_str().unwrap(), "--layout", "bench19"]);
+        assert_eq!(code, 0, "{stdout}{err}");
+        assert!(stdout.trim_end().ends_with("ok"), "{stdout}");
+    }
+    let (code, _, err) = csa(&["check", out.to_str().unwrap(), "--layout", "hex:20"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("made for another plane"), "{err}");
+    // Tampered: robot 1's alpha jumps 90 degrees in a quarter of a second.
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let robot = doc["plan"]["trajectory"]["robots"]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .find(|r| r["robot"] == 1)
+        .unwrap();
+    let points = robot["alpha"]["points"].as_array_mut().unwrap();
+    let (t0, a0) = (
+        points[0][0].as_f64().unwrap(),
+        points[0][1].as_f64().unwrap(),
+    );
+    points.insert(1, serde_json::json!([t0 + 0.25, a0 + 90.0]));
+    if points.len() > 2 && points[2][0].as_f64().unwrap() <= t0 + 0.25 {
+        points.remove(2);
+    }
+    let tampered = dir.join("tampered.json");
+    std::fs::write(&tampered, doc.to_string()).unwrap();
+    let (code, stdout, _) = csa(&[
+        "check",
+        tampered.to_str().unwrap(),
+        "--layout",
+        "bench19",
+        "--json",
+    ]);
+    assert_eq!(code, 1, "{stdout}");
+    let report: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert!(
+        report["violations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|v| v["kind"] == "speed" && v["robot"] == 1),
+        "{report}"
+    );
+    // Bad parameters: one line, exit 2, nothing written.
+    let params = temp_file("params.toml", "l1 = 1.0\nlambda9 = 2.0\n");
+    let never = dir.join("never.json");
+    let (code, _, err) = csa(&[
+        "plan",
+        "--params",
+        params.to_str().unwrap(),
+        "--out",
+        never.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("unknown field `lambda9`"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(!never.exists());
+}
+
+#[test]
+fn an_interrupted_experiment_resumes_to_the_uninterrupted_results() {
+    let dir = temp_dir("resume");
+    let whole = dir.join("whole.jsonl");
+    let cut = dir.join("cut.jsonl");
+    let run = |out: &std::path::Path| {
+        csa(&[
+            "experiment",
+            "bench19",
+            "--layout",
+            "hex:7",
+            "--trials",
+            "4",
+            "--threads",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ])
+    };
+    let (code, _, err) = run(&whole);
+    assert_eq!(code, 0, "{err}");
+    // Interrupt a run once it has recorded a scenario.
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_csa"))
+        .args([
+            "experiment",
+            "bench19",
+            "--layout",
+            "hex:7",
+            "--trials",
+            "4",
+            "--threads",
+            "1",
+            "--out",
+            cut.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    while std::fs::read_to_string(&cut).map_or(0, |t| t.lines().count()) < 2 {
+        assert!(started.elapsed().as_secs() < 120, "no scenario recorded");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let recorded = std::fs::read_to_string(&cut).unwrap().lines().count() - 1;
+    // And a write cut in the middle of a line.
+    let mut text = std::fs::read_to_string(&cut).unwrap();
+    if text.ends_with('\n') {
+        text.push_str(r#"{"case":"hex:7","seed":3,"rob"#);
+    }
+    std::fs::write(&cut, text).unwrap();
+    let (code, stdout, err) = run(&cut);
+    assert_eq!(code, 0, "{err}");
+    let summary: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(summary["cases"][0]["scenarios"], 4);
+    assert_eq!(
+        records(&cut),
+        records(&whole),
+        "{recorded} recorded before the kill"
+    );
+    // The same file under other options is refused, and left alone.
+    let before = std::fs::read_to_string(&cut).unwrap();
+    let (code, _, err) = csa(&[
         "experiment",
+        "bench19",
         "--layout",
         "hex:7",
-        "--scenarios",
-        "2",
-        "--seed",
-        "8",
+        "--trials",
+        "5",
+        "--out",
+        cut.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("holds another run"), "{err}");
+    assert_eq!(std::fs::read_to_string(&cut).unwrap(), before);
+}
+
+#[test]
+fn two_shards_merged_equal_the_unsplit_run() {
+    let dir = temp_dir("shards");
+    let path = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let experiment = |extra: &[&str], out: &str| {
+        let seed = if extra.contains(&"--seed") {
+            vec![]
+        } else {
+            vec!["--seed", "8"]
+        };
+        let mut args = vec![
+            "experiment",
+            "distributions",
+            "--layout",
+            "hex:7",
+            "--trials",
+            "2",
+            "--out",
+            out,
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&seed);
+        let (code, stdout, err) = csa(&args);
+        assert_eq!(code, 0, "{err}");
+        stdout
+    };
+    let unsplit = experiment(&[], &path("all.jsonl"));
+    experiment(&["--shard", "1/2"], &path("s1.jsonl"));
+    experiment(&["--shard", "2/2"], &path("s2.jsonl"));
+    let report = dir.join("report");
+    let (code, merged, err) = csa(&[
+        "merge",
+        &path("s2.jsonl"),
+        &path("s1.jsonl"),
+        "--out",
+        &path("merged.jsonl"),
+        "--report",
+        report.to_str().unwrap(),
         "--json",
     ]);
     assert_eq!(code, 0, "{err}");
-    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    assert_eq!(v["robots"], 7);
-    assert_eq!(v["scenarios"], 2);
-    assert_eq!(v["unsafe"], 0);
-    let rounds: u64 = v["modification_rounds"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| r.as_u64().unwrap())
-        .sum();
-    assert_eq!(rounds, 2, "one entry per scenario");
-    let m = &v["neighbourhood_confusion"];
-    let cells: u64 = ["predicted_complete", "predicted_incomplete"]
-        .iter()
-        .flat_map(|p| ["field_complete", "field_incomplete"].map(|f| m[p][f].as_u64().unwrap()))
-        .sum();
-    assert_eq!(cells, 14, "one verdict per neighbourhood and scenario");
-    let (code, _, err) = csa(&["experiment", "--coordination", "sideways"]);
+    assert_eq!(
+        records(&dir.join("merged.jsonl")),
+        records(&dir.join("all.jsonl"))
+    );
+    assert_eq!(
+        records(&dir.join("all.jsonl")).len(),
+        4,
+        "2 cases x 2 trials"
+    );
+    // The summaries agree but for wall-clock times and the file name.
+    let strip = |text: &str| {
+        let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
+        v.as_object_mut().unwrap().remove("file");
+        for c in v["cases"].as_array_mut().unwrap() {
+            c.as_object_mut().unwrap().remove("median_ms");
+        }
+        v
+    };
+    assert_eq!(strip(&merged), strip(&unsplit));
+    let md = std::fs::read_to_string(report.join("README.md")).unwrap();
+    assert!(md.contains("| uniform | measured | 2 |"), "{md}");
+    for svg in [
+        "rounds.svg",
+        "dl.svg",
+        "convergence.svg",
+        "completeness.svg",
+    ] {
+        let text = std::fs::read_to_string(report.join(svg)).unwrap();
+        assert!(text.starts_with("<svg") && text.contains("</svg>"), "{svg}");
+    }
+    // A shard of another run does not merge.
+    experiment(&["--shard", "1/2", "--seed", "9"], &path("other.jsonl"));
+    let (code, _, err) = csa(&[
+        "merge",
+        &path("s1.jsonl"),
+        &path("other.jsonl"),
+        "--out",
+        &path("bad.jsonl"),
+    ]);
     assert_eq!(code, 2);
-    assert!(err.contains("unknown coordination"), "{err}");
+    assert!(err.contains("another run"), "{err}");
+    assert!(!dir.join("bad.jsonl").exists());
+}
+
+#[test]
+fn experiment_inputs_are_checked_before_any_file_is_written() {
+    let dir = temp_dir("inputs");
+    let out = dir.join("x.jsonl");
+    for (args, message) in [
+        (vec!["experiment", "tables"], "unknown suite"),
+        (vec!["experiment", "bench19", "--shard", "3/2"], "--shard"),
+        (
+            vec!["experiment", "bench19", "--mode", "fast"],
+            "unknown mode",
+        ),
+        (
+            vec!["experiment", "populations", "--layout", "hex:7"],
+            "give --sizes",
+        ),
+        (
+            vec!["experiment", "bench19", "--layout", "/no/such.csv"],
+            "/no/such.csv",
+        ),
+    ] {
+        let mut args = args.clone();
+        args.extend(["--out", out.to_str().unwrap()]);
+        let (code, _, err) = csa(&args);
+        assert_eq!(code, 2, "{args:?}");
+        assert!(err.contains(message), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(!out.exists(), "{args:?}");
+    }
 }

@@ -1,0 +1,164 @@
+//! One scenario of an experiment, run and recorded as one JSON line.
+
+use std::time::Instant;
+
+use csa_core::planner::completeness::{MODIFICATION_STEPS, seek};
+use csa_core::planner::{CapfParams, Coordination};
+use csa_core::scenario::plane_radius_mm;
+use csa_core::{AssignmentOptions, Distribution, FocalPlane, Scenario, ScenarioSpec, assign};
+use serde::{Deserialize, Serialize};
+
+use super::suite::Case;
+
+/// What one scenario gave. Everything but `timing` is a function of the
+/// case, the seed and the parameters, so a rerun gives the same record.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Record {
+    /// The case's name.
+    pub case: String,
+    /// The scenario's seed.
+    pub seed: u64,
+    /// Robots on the plane.
+    pub robots: usize,
+    /// Why the scenario could not be run, if it could not.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+    /// Targets assigned.
+    pub assigned: usize,
+    /// The completeness condition held everywhere after the rounds.
+    pub predicted: bool,
+    /// The most modification rounds any neighbourhood needed (0 to 5).
+    pub rounds: usize,
+    /// The dl of the round that made the condition hold, when a round did.
+    pub dl: Option<f64>,
+    /// What the coordination achieved (absent with `--mode condition`).
+    pub planned: Option<Planned>,
+    /// Wall-clock times (ms): not reproducible, left out of comparisons.
+    pub timing: Timing,
+}
+
+/// The coordination's result.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Planned {
+    /// Every robot arrived and the plan verified.
+    pub complete: bool,
+    /// Every robot arrived by the field alone.
+    pub field_complete: bool,
+    /// Robots that arrived.
+    pub arrived: usize,
+    /// Robots the field alone brought in.
+    pub by_field: usize,
+    /// The independent verification passed.
+    pub safe: bool,
+    /// Smallest clearance over the motion (mm; none when nothing can touch).
+    pub min_clearance_mm: Option<f64>,
+    /// When the last robot arrived (s).
+    pub coordination_s: f64,
+    /// The kinematic lower bound (s).
+    pub lower_bound_s: f64,
+    /// Fallback waves used.
+    pub fallback_waves: usize,
+    /// Neighbourhoods by (condition, field): complete-complete,
+    /// complete-incomplete, incomplete-complete, incomplete-incomplete.
+    pub neighbourhoods: [usize; 4],
+}
+
+/// Wall-clock times (ms, this machine).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Timing {
+    /// Drawing and assigning the targets.
+    pub assign_ms: f64,
+    /// The completeness condition with its rounds.
+    pub condition_ms: f64,
+    /// Planning and verification (0 with `--mode condition`).
+    pub plan_ms: f64,
+}
+
+/// Runs `case` on `seed`; `plan` false stops after the condition.
+pub fn run(case: &Case, plane: &FocalPlane, seed: u64, params: &CapfParams, plan: bool) -> Record {
+    let mut record = Record {
+        case: case.name.clone(),
+        seed,
+        robots: plane.len(),
+        error: None,
+        assigned: 0,
+        predicted: false,
+        rounds: 0,
+        dl: None,
+        planned: None,
+        timing: Timing::default(),
+    };
+    if let Err(e) = fill(&mut record, case, plane, seed, params, plan) {
+        record.error = Some(e);
+    }
+    record
+}
+
+fn fill(
+    record: &mut Record,
+    case: &Case,
+    plane: &FocalPlane,
+    seed: u64,
+    params: &CapfParams,
+    plan: bool,
+) -> Result<(), String> {
+    let ms = |clock: Instant| clock.elapsed().as_secs_f64() * 1e3;
+    let clock = Instant::now();
+    let radius = plane_radius_mm(plane);
+    let spec = ScenarioSpec {
+        distribution: if case.targets == "normal" {
+            Distribution::normal_for(radius)
+        } else {
+            Distribution::uniform_for(radius)
+        },
+        ..ScenarioSpec::uniform(plane, seed)
+    };
+    let s = Scenario::generate(plane, &spec).map_err(|e| e.to_string())?;
+    let a = assign(plane, &s.start, &s.targets, &AssignmentOptions::default())
+        .map_err(|e| e.to_string())?;
+    let targets = a.final_configuration();
+    record.assigned = a.assigned;
+    record.timing.assign_ms = ms(clock);
+    let clock = Instant::now();
+    let fibres: Vec<_> = (0..plane.len())
+        .map(|i| plane.pose(i, targets.angles[i]).fibre)
+        .collect();
+    let seeking = seek(plane, &fibres, params);
+    record.timing.condition_ms = ms(clock);
+    record.predicted = seeking.verdicts.iter().all(|v| v.complete);
+    record.rounds = seeking.max_rounds();
+    record.dl =
+        (record.predicted && record.rounds > 0).then(|| MODIFICATION_STEPS[record.rounds - 1]);
+    if !plan {
+        return Ok(());
+    }
+    let coordination = if case.coordination == "two-phase" {
+        Coordination::TwoPhase
+    } else {
+        Coordination::Direct
+    };
+    let clock = Instant::now();
+    let p = csa_core::plan(plane, &s.start, &targets, coordination, params)
+        .map_err(|e| e.to_string())?;
+    record.timing.plan_ms = ms(clock);
+    let o = &p.outcome;
+    let mut neighbourhoods = [0; 4];
+    for (c, verdict) in seeking.verdicts.iter().enumerate() {
+        let field = plane.neighbourhood(c).iter().all(|&m| o.robots[m].by_field);
+        neighbourhoods[2 * usize::from(!verdict.complete) + usize::from(!field)] += 1;
+    }
+    let by_field = o.robots.iter().filter(|r| r.by_field).count();
+    record.planned = Some(Planned {
+        complete: o.complete,
+        field_complete: by_field == plane.len(),
+        arrived: o.arrived,
+        by_field,
+        safe: p.verification.ok,
+        min_clearance_mm: o.min_clearance_mm.is_finite().then_some(o.min_clearance_mm),
+        coordination_s: o.coordination_time_s,
+        lower_bound_s: o.lower_bound_s,
+        fallback_waves: o.fallback_waves,
+        neighbourhoods,
+    });
+    Ok(())
+}
