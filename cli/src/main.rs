@@ -4,16 +4,22 @@
 //! paper's experiments (sharded and resumable) and benchmarks.
 
 mod assign;
+mod bench;
 mod check;
 mod experiment;
 mod inputs;
 mod layout;
 mod merge;
+mod peak;
 mod plan;
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+
+// Counted, so that `csa bench` can report the peak heap of each stage.
+#[global_allocator]
+static ALLOCATOR: peak::Counting = peak::Counting;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -34,6 +40,7 @@ enum Command {
     Check(check::Args),
     Experiment(experiment::Args),
     Merge(merge::Args),
+    Bench(bench::Args),
 }
 
 fn main() -> ExitCode {
@@ -45,6 +52,7 @@ fn main() -> ExitCode {
         Command::Check(args) => check::run(&args),
         Command::Experiment(args) => experiment::run(&args).map(|()| ExitCode::SUCCESS),
         Command::Merge(args) => merge::run(&args).map(|()| ExitCode::SUCCESS),
+        Command::Bench(args) => bench::run(&args).map(|()| ExitCode::SUCCESS),
     };
     result.unwrap_or_else(|message| {
         eprintln!("csa: {message}");

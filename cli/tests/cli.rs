@@ -404,3 +404,46 @@ fn experiment_inputs_are_checked_before_any_file_is_written() {
         assert!(!out.exists(), "{args:?}");
     }
 }
+
+#[test]
+fn bench_reports_each_stage_with_its_scaling() {
+    let (code, out, err) = csa(&["bench", "--sizes", "7,19", "--repeats", "1", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let sizes = v["sizes"].as_array().unwrap();
+    assert_eq!(sizes.len(), 2);
+    assert_eq!(sizes[1]["robots"], 19);
+    for stage in ["assign", "condition", "plan"] {
+        assert!(
+            sizes[1][stage]["ms"].as_f64().is_some_and(|ms| ms > 0.0),
+            "{v}"
+        );
+        assert!(
+            sizes[1][stage]["peak_bytes"]
+                .as_u64()
+                .is_some_and(|b| b > 0),
+            "{v}"
+        );
+    }
+    assert!(v["scaling"][2]["time_exponent"].as_f64().is_some(), "{v}");
+    let (code, _, err) = csa(&["bench", "--sizes", "0"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--sizes"), "{err}");
+}
+
+#[test]
+fn every_subcommand_help_has_an_example() {
+    for sub in [
+        "layout",
+        "assign",
+        "plan",
+        "check",
+        "experiment",
+        "merge",
+        "bench",
+    ] {
+        let (code, out, _) = csa(&[sub, "--help"]);
+        assert_eq!(code, 0, "{sub}");
+        assert!(out.contains("Examples:\n  csa "), "{sub}: {out}");
+    }
+}
