@@ -447,3 +447,39 @@ fn every_subcommand_help_has_an_example() {
         assert!(out.contains("Examples:\n  csa "), "{sub}: {out}");
     }
 }
+
+#[test]
+fn the_slurm_scripts_run_shards_and_merge_them() {
+    let dir = temp_dir("slurm");
+    let scripts = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/slurm");
+    let script = |name: &str, task: Option<u32>| {
+        let mut c = Command::new("bash");
+        c.arg(scripts.join(name))
+            .current_dir(&dir)
+            .env("CSA", env!("CARGO_BIN_EXE_csa"))
+            .env("SUITE", "coordination")
+            .env("TRIALS", "2")
+            .env("SEED", "8")
+            .env("EXTRA", "--layout hex:7")
+            .env("OUT", dir.join("results"));
+        if let Some(k) = task {
+            c.env("SLURM_ARRAY_TASK_ID", k.to_string())
+                .env("SLURM_ARRAY_TASK_COUNT", "3")
+                .env("SLURM_ARRAY_TASK_MIN", "1")
+                .env("SLURM_CPUS_PER_TASK", "1");
+        }
+        let out = c.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    for k in 1..=3 {
+        script("experiment.sbatch", Some(k));
+    }
+    script("merge.sbatch", None);
+    let merged = records(&dir.join("results/coordination.jsonl"));
+    assert_eq!(merged.len(), 4, "2 cases x 2 trials");
+    assert!(dir.join("results/coordination-report/README.md").exists());
+}
