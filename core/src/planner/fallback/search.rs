@@ -51,10 +51,22 @@ pub(super) fn search(
             from.beta + kb as f64 * GRID_DEG,
         )
     };
+    // Every decision below compares a clearance with the margin or with
+    // EDGE_CHECK_MM, or with a smaller clearance: a clearance of CAP or more
+    // can be reported as CAP without changing any path. That lets a cheap
+    // bound (centre distance less half lengths) skip the exact distance for
+    // everything not near; most cells are far from most neighbours.
+    let cap = EDGE_CHECK_MM.max(margin_mm) + 0.5;
+    let bounds =
+        |seg: crate::collision::Segment| ((seg.a + seg.b) * 0.5, 0.5 * (seg.b - seg.a).length());
     let others: Vec<_> = plane
         .neighbours(i)
         .iter()
-        .map(|&k| plane.capsule(k, angles[k]))
+        .map(|&k| {
+            let c = plane.capsule(k, angles[k]);
+            let (mid, half) = bounds(c.segment);
+            (c, mid, half + c.radius_mm)
+        })
         .collect();
     let fiducials: Vec<_> = plane
         .fiducials_near(i)
@@ -63,9 +75,17 @@ pub(super) fn search(
         .collect();
     let clearance = |a: JointAngles| {
         let c = plane.capsule(i, a);
-        let robots = others.iter().map(|o| c.clearance(o));
-        let posts = fiducials.iter().map(|f| c.clearance_to_circle(f));
-        robots.chain(posts).fold(f64::INFINITY, f64::min)
+        let (mid, half) = bounds(c.segment);
+        let reach = half + c.radius_mm + cap;
+        let robots = others
+            .iter()
+            .filter(|(_, m, r)| mid.distance(*m) < reach + r)
+            .map(|(o, _, _)| c.clearance(o));
+        let posts = fiducials
+            .iter()
+            .filter(|f| mid.distance(f.centre) < reach + f.radius_mm)
+            .map(|f| c.clearance_to_circle(f));
+        robots.chain(posts).fold(cap, f64::min)
     };
     // Between two cells an arm point moves up to 0.65 mm: near contact the
     // step is checked at its quarter points too.
@@ -101,69 +121,103 @@ pub(super) fn search(
         (ce >= margin_mm && edge_free(a, end, ca, ce)).then_some(end)
     };
     let start = ((-a_lo) + (-b_lo) * wa as i64) as usize;
-    // Per cell: its clearance (mm), NaN until computed.
-    let mut state = vec![f64::NAN; wa * wb];
-    let mut cost = vec![f64::INFINITY; wa * wb];
-    let mut parent = vec![usize::MAX; wa * wb];
-    let mut open = BinaryHeap::new();
-    cost[start] = 0.0;
-    state[start] = clearance(from);
-    open.push((Reverse(Key(heuristic(from))), start));
-    let step_a = GRID_DEG / va;
-    let step_b = GRID_DEG / vb;
-    while let Some((Reverse(Key(f)), c)) = open.pop() {
-        let here = cell_angles(c);
-        if f > cost[c] + heuristic(here) + 1e-12 {
-            continue;
-        }
-        if let Some(end) = finish(here, state[c]) {
-            let mut path = vec![end];
-            let mut k = c;
-            while k != usize::MAX {
-                path.push(cell_angles(k));
-                k = parent[k];
-            }
-            path.reverse();
-            path.dedup();
-            return Some(path);
-        }
-        let (ca, cb) = ((c % wa) as i64, (c / wa) as i64);
-        for (da, db) in [
-            (1, 0),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ] {
-            let (na, nb) = (ca + da, cb + db);
-            if na < 0 || nb < 0 || na >= wa as i64 || nb >= wb as i64 {
+    SCRATCH.with_borrow_mut(|scratch| {
+        scratch.reset(wa * wb);
+        let Scratch {
+            state,
+            cost,
+            parent,
+            open,
+        } = scratch;
+        cost[start] = 0.0;
+        state[start] = clearance(from);
+        open.push((Reverse(Key(heuristic(from))), start));
+        let step_a = GRID_DEG / va;
+        let step_b = GRID_DEG / vb;
+        while let Some((Reverse(Key(f)), c)) = open.pop() {
+            let here = cell_angles(c);
+            if f > cost[c] + heuristic(here) + 1e-12 {
                 continue;
             }
-            let nc = (na + nb * wa as i64) as usize;
-            let there = cell_angles(nc);
-            if state[nc].is_nan() {
-                state[nc] = clearance(there);
+            if let Some(end) = finish(here, state[c]) {
+                let mut path = vec![end];
+                let mut k = c;
+                while k != usize::MAX {
+                    path.push(cell_angles(k));
+                    k = parent[k];
+                }
+                path.reverse();
+                path.dedup();
+                return Some(path);
             }
-            if state[nc] < margin_mm || !edge_free(here, there, state[c], state[nc]) {
-                continue;
-            }
-            let step = match (da != 0, db != 0) {
-                (true, true) => step_a.max(step_b),
-                (true, false) => step_a,
-                _ => step_b,
-            };
-            let nk = cost[c] + step;
-            if nk < cost[nc] {
-                cost[nc] = nk;
-                parent[nc] = c;
-                open.push((Reverse(Key(nk + heuristic(cell_angles(nc)))), nc));
+            let (ca, cb) = ((c % wa) as i64, (c / wa) as i64);
+            for (da, db) in [
+                (1, 0),
+                (-1, 0),
+                (0, 1),
+                (0, -1),
+                (1, 1),
+                (1, -1),
+                (-1, 1),
+                (-1, -1),
+            ] {
+                let (na, nb) = (ca + da, cb + db);
+                if na < 0 || nb < 0 || na >= wa as i64 || nb >= wb as i64 {
+                    continue;
+                }
+                let nc = (na + nb * wa as i64) as usize;
+                let there = cell_angles(nc);
+                if state[nc].is_nan() {
+                    state[nc] = clearance(there);
+                }
+                if state[nc] < margin_mm || !edge_free(here, there, state[c], state[nc]) {
+                    continue;
+                }
+                let step = match (da != 0, db != 0) {
+                    (true, true) => step_a.max(step_b),
+                    (true, false) => step_a,
+                    _ => step_b,
+                };
+                let nk = cost[c] + step;
+                if nk < cost[nc] {
+                    cost[nc] = nk;
+                    parent[nc] = c;
+                    open.push((Reverse(Key(nk + heuristic(cell_angles(nc)))), nc));
+                }
             }
         }
+        None
+    })
+}
+
+/// A search's working arrays, kept between searches: a fresh 1-degree
+/// grid is 1.5 MB, and allocating (and faulting in) that for every one of
+/// thousands of searches took a sixth of the planning time.
+#[derive(Default)]
+struct Scratch {
+    /// Per cell: its clearance (mm), NaN until computed.
+    state: Vec<f64>,
+    /// Per cell: the best cost found (s).
+    cost: Vec<f64>,
+    /// Per cell: where the best path came from.
+    parent: Vec<usize>,
+    open: BinaryHeap<(Reverse<Key>, usize)>,
+}
+
+impl Scratch {
+    fn reset(&mut self, n: usize) {
+        for (v, x) in [(&mut self.state, f64::NAN), (&mut self.cost, f64::INFINITY)] {
+            v.clear();
+            v.resize(n, x);
+        }
+        self.parent.clear();
+        self.parent.resize(n, usize::MAX);
+        self.open.clear();
     }
-    None
+}
+
+std::thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::default();
 }
 
 /// The grid steps from `from` to the joint's limits: (lowest, highest).
