@@ -31,6 +31,11 @@ pub struct Record {
     pub rounds: usize,
     /// The dl of the round that made the condition hold, when a round did.
     pub dl: Option<f64>,
+    /// Neighbourhoods by the rounds they needed, 0 to 5 (5 includes those
+    /// no round repaired): the unit of the paper's Table 2.
+    pub neighbourhood_rounds: [usize; 6],
+    /// Neighbourhoods no round repaired.
+    pub unrepaired_neighbourhoods: usize,
     /// What the coordination achieved (absent with `--mode condition`).
     pub planned: Option<Planned>,
     /// Wall-clock times (ms): not reproducible, left out of comparisons.
@@ -85,6 +90,8 @@ pub fn run(case: &Case, plane: &FocalPlane, seed: u64, params: &CapfParams, plan
         predicted: false,
         rounds: 0,
         dl: None,
+        neighbourhood_rounds: [0; 6],
+        unrepaired_neighbourhoods: 0,
         planned: None,
         timing: Timing::default(),
     };
@@ -129,6 +136,10 @@ fn fill(
     record.rounds = seeking.max_rounds();
     record.dl =
         (record.predicted && record.rounds > 0).then(|| MODIFICATION_STEPS[record.rounds - 1]);
+    for (&k, v) in seeking.rounds.iter().zip(&seeking.verdicts) {
+        record.neighbourhood_rounds[k.min(5)] += 1;
+        record.unrepaired_neighbourhoods += usize::from(!v.complete);
+    }
     if !plan {
         return Ok(());
     }

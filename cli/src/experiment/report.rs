@@ -10,7 +10,8 @@ use super::store::Header;
 use super::summary::CaseSummary;
 use csa_core::planner::completeness::MODIFICATION_STEPS;
 
-/// The paper's Table 2: scenarios of 1000 needing 0..5 rounds, by robots.
+/// The paper's Table 2 by robots: the rows sum to the robot count (5010
+/// for 5000, as printed), so its unit is the neighbourhood, 0 to 5 rounds.
 const TABLE_2: [(usize, [usize; 6]); 4] = [
     (500, [490, 8, 2, 0, 0, 0]),
     (1000, [973, 19, 6, 2, 0, 0]),
@@ -22,6 +23,18 @@ const TABLE_2: [(usize, [usize; 6]); 4] = [
 /// without modification; of the others, repaired by dl = 0.001, 0.005, 0.01.
 const BENCH_UNMODIFIED: usize = 974;
 const BENCH_REPAIRED_BY_DL: [usize; 5] = [22, 2, 1, 0, 0];
+
+/// What the paper reports, in words, where it gives no table.
+const PAPER_SAYS: [(&str, &str); 2] = [
+    (
+        "coordination",
+        "on 1000 bench tests (Fig. 7) direct coordination is noticeably faster than two-phase, and two-phase completed only six scenarios more, each of which direct coordination completed after one modification round.",
+    ),
+    (
+        "distributions",
+        "on 1000 bench tests (Fig. 8) uniform targets converge faster than bivariate normal ones, whose convergence times are nevertheless comparable.",
+    ),
+];
 
 /// Writes `DIR/README.md` and its plots.
 pub fn write(
@@ -61,9 +74,17 @@ pub fn write(
             s.case, s.robots, s.scenarios, s.errors
         );
     }
-    rounds_table(&mut md, header, summaries);
+    rounds_table(&mut md, summaries);
+    neighbourhood_table(&mut md, summaries);
     if summaries.iter().any(|s| s.planned > 0) {
         planned_tables(&mut md, summaries);
+    }
+    if let Some(text) = PAPER_SAYS
+        .iter()
+        .find(|(suite, _)| *suite == header.suite)
+        .map(|(_, t)| t)
+    {
+        let _ = writeln!(md, "\nThe paper on this experiment: {text}");
     }
     let mut plots = vec![
         (
@@ -135,8 +156,8 @@ pub fn write(
     crate::plan::write_atomically(&dir.join("README.md"), &md)
 }
 
-fn rounds_table(md: &mut String, header: &Header, summaries: &[CaseSummary]) {
-    md.push_str("\n## Modification rounds\n\nScenarios by the most rounds any neighbourhood needed (5 includes the scenarios no round repaired), and the scenarios repaired by each dl.\n\n");
+fn rounds_table(md: &mut String, summaries: &[CaseSummary]) {
+    md.push_str("\n## Modification rounds\n\nPer scenario: scenarios by the most rounds any neighbourhood needed (5 includes the scenarios no round repaired), and the scenarios repaired by each dl.\n\n");
     md.push_str("| case | source | scenarios | 0 | 1 | 2 | 3 | 4 | 5 | not repaired | repaired by dl 0.001 / 0.005 / 0.01 / 0.05 / 0.1 |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|\n");
     for s in summaries {
         let r = s.rounds;
@@ -159,25 +180,41 @@ fn rounds_table(md: &mut String, header: &Header, summaries: &[CaseSummary]) {
             d[3],
             d[4]
         );
-        let paper = if header.suite == "populations" {
-            TABLE_2.iter().find(|(n, _)| *n == s.robots).map(|(_, t)| {
-                format!(
-                    "| {} | paper, Table 2 | 1000 | {} | {} | {} | {} | {} | {} | | |",
-                    s.case, t[0], t[1], t[2], t[3], t[4], t[5]
-                )
-            })
-        } else if s.robots == 19 {
+        if s.robots == 19 {
             let d = BENCH_REPAIRED_BY_DL;
-            Some(format!(
+            let _ = writeln!(
+                md,
                 "| {} | paper, section 4 | 1000 | {BENCH_UNMODIFIED} | | | | | | | {} / {} / {} / {} / {} |",
                 s.case, d[0], d[1], d[2], d[3], d[4]
-            ))
-        } else {
-            None
-        };
-        if let Some(row) = paper {
-            md.push_str(&row);
-            md.push('\n');
+            );
+        }
+    }
+}
+
+fn neighbourhood_table(md: &mut String, summaries: &[CaseSummary]) {
+    md.push_str("\n### Per neighbourhood (the unit of the paper's Table 2)\n\nNeighbourhoods by the rounds they needed, the mean per scenario (5 includes those no round repaired). The paper's Table 2 rows sum to the robot count, so they count neighbourhoods (its text speaks of 1000 tests each; we read the rows as the count of a typical test).\n\n");
+    md.push_str("| case | source | 0 | 1 | 2 | 3 | 4 | 5 | not repaired |\n|---|---|---:|---:|---:|---:|---:|---:|---:|\n");
+    for s in summaries {
+        let m = s.neighbourhood_rounds_mean;
+        let _ = writeln!(
+            md,
+            "| {} | measured, mean of {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+            s.case,
+            s.scenarios - s.errors,
+            m[0],
+            m[1],
+            m[2],
+            m[3],
+            m[4],
+            m[5],
+            s.unrepaired_neighbourhoods_mean
+        );
+        if let Some((_, t)) = TABLE_2.iter().find(|(n, _)| *n == s.robots) {
+            let _ = writeln!(
+                md,
+                "| {} | paper, Table 2 | {} | {} | {} | {} | {} | {} | |",
+                s.case, t[0], t[1], t[2], t[3], t[4], t[5]
+            );
         }
     }
 }

@@ -25,6 +25,11 @@ pub struct CaseSummary {
     pub unrepaired: usize,
     /// Scenarios repaired, by the dl that did it (the paper's Fig. 6).
     pub repaired_by_dl: [usize; 5],
+    /// Neighbourhoods by the rounds they needed, mean per scenario (the
+    /// paper's Table 2 counts neighbourhoods: its rows sum to the robots).
+    pub neighbourhood_rounds_mean: [f64; 6],
+    /// Neighbourhoods no round repaired, mean per scenario.
+    pub unrepaired_neighbourhoods_mean: f64,
     /// Scenarios whose condition held (after rounds).
     pub predicted_complete: usize,
     /// Scenarios coordinated (`--mode plan`).
@@ -84,6 +89,14 @@ fn one(name: &str, rs: &[&Record]) -> CaseSummary {
             continue;
         }
         s.rounds[r.rounds.min(5)] += 1;
+        for (m, &n) in s
+            .neighbourhood_rounds_mean
+            .iter_mut()
+            .zip(&r.neighbourhood_rounds)
+        {
+            *m += n as f64;
+        }
+        s.unrepaired_neighbourhoods_mean += r.unrepaired_neighbourhoods as f64;
         if r.predicted {
             s.predicted_complete += 1;
         } else {
@@ -116,6 +129,11 @@ fn one(name: &str, rs: &[&Record]) -> CaseSummary {
             }
         }
     }
+    let ran = (s.scenarios - s.errors).max(1) as f64;
+    for m in &mut s.neighbourhood_rounds_mean {
+        *m /= ran;
+    }
+    s.unrepaired_neighbourhoods_mean /= ran;
     let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
     s.mean_coordination_s = mean(&times);
     s.mean_time_ratio = mean(&ratios);
@@ -162,6 +180,15 @@ pub fn print(header: &Header, summaries: &[CaseSummary]) {
         println!(
             "  modification rounds (0..5): {:?}; condition holds in {}, repaired by dl {:?}: {:?}, not repaired {}",
             s.rounds, s.predicted_complete, MODIFICATION_STEPS, s.repaired_by_dl, s.unrepaired
+        );
+        println!(
+            "  neighbourhoods by rounds, mean per scenario: {}; not repaired {:.1}",
+            s.neighbourhood_rounds_mean
+                .iter()
+                .map(|m| format!("{m:.1}"))
+                .collect::<Vec<_>>()
+                .join(" / "),
+            s.unrepaired_neighbourhoods_mean
         );
         if s.planned == 0 {
             continue;
