@@ -469,8 +469,8 @@ fn fold_across(
 }
 
 /// When no robot of `stuck` can retract: a neighbour in `cluster` moves to
-/// a nearby pose (its arm turned, or folded at another alpha) from where it
-/// no longer bars one of them; the nearest such pose found, `None` if there
+/// a nearby pose (its arms turned, folded or not) from where it no longer
+/// bars one of them; the nearest such pose found, `None` if there
 /// is none within the search budget.
 fn make_way(
     plane: &FocalPlane,
@@ -501,16 +501,13 @@ fn make_way(
                 continue;
             }
             let here = angles[j];
-            let folded = here.beta == 180.0;
             for &(da, db) in &offsets {
-                let goal = if folded {
-                    if db != 0.0 {
-                        continue;
-                    }
-                    JointAngles::new(here.alpha + da, 180.0)
-                } else {
-                    JointAngles::new(here.alpha + da, here.beta + db)
-                };
+                // A folded neighbour may unfold part way too: turning alone,
+                // its stick (7.6 mm past the base) can stay where the arm
+                // it traps needs to pass (bench seed 13: the last robot of
+                // a retraction from the targets, 0.12 mm from a folded
+                // stick). It retracts again in a later wave.
+                let goal = JointAngles::new(here.alpha + da, here.beta + db);
                 if !(g.alpha_range.contains(goal.alpha) && g.beta_range.contains(goal.beta)) {
                     continue;
                 }
