@@ -4,7 +4,8 @@
 # resumes an interrupted suite and otherwise only remakes the reports.
 # Scenarios per case (environment): BENCH19_TRIALS (1000),
 # POPULATIONS_TRIALS (1000, condition only), COORDINATION_TRIALS (100),
-# DISTRIBUTIONS_TRIALS (100); THREADS (0: every core). SUITES limits the
+# DISTRIBUTIONS_TRIALS (100), HEX500_TRIALS (10: the bench suite on a
+# 500-robot plane, minutes per plan); THREADS (0: every core). SUITES limits the
 # suites run (default all); a suite not run keeps its last report.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,21 +14,23 @@ csa=target/release/csa
 out=docs/results
 mkdir -p "$out"
 
+# run NAME SUITE TRIALS [FLAGS]: results in $out/NAME.jsonl, report in $out/NAME/.
 run() {
-  local suite=$1 trials=$2
-  shift 2
-  case " ${SUITES:-bench19 populations coordination distributions} " in
-    *" $suite "*) ;;
+  local name=$1 suite=$2 trials=$3
+  shift 3
+  case " ${SUITES:-bench19 populations coordination distributions hex500} " in
+    *" $name "*) ;;
     *) return 0 ;;
   esac
   "$csa" experiment "$suite" --trials "$trials" --threads "${THREADS:-0}" \
-    --out "$out/$suite.jsonl" --report "$out/$suite" "$@" > /dev/null
+    --out "$out/$name.jsonl" --report "$out/$name" "$@" > /dev/null
 }
 
-run bench19 "${BENCH19_TRIALS:-1000}"
-run populations "${POPULATIONS_TRIALS:-1000}" --mode condition
-run coordination "${COORDINATION_TRIALS:-100}"
-run distributions "${DISTRIBUTIONS_TRIALS:-100}"
+run bench19 bench19 "${BENCH19_TRIALS:-1000}"
+run populations populations "${POPULATIONS_TRIALS:-1000}" --mode condition
+run coordination coordination "${COORDINATION_TRIALS:-100}"
+run distributions distributions "${DISTRIBUTIONS_TRIALS:-100}"
+run hex500 bench19 "${HEX500_TRIALS:-10}" --layout hex:500
 
 # One page: each suite's report a level down, its plots linked from here.
 {
@@ -46,7 +49,7 @@ bivariate normal) targets, optimal assignment, the paper-bench geometry
 (22.4 mm pitch, 7.4 + 15 mm arms, 2 mm collision buffer), default
 `CapfParams`. How the condition and the fallback work: `docs/algorithm.md`.
 HEAD
-  for suite in bench19 populations coordination distributions; do
+  for suite in bench19 populations coordination distributions hex500; do
     [ -f "$out/$suite/README.md" ] || continue
     echo
     sed -e 's/^## /### /' -e 's/^# /## /' \

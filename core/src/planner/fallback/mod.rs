@@ -37,7 +37,7 @@ use crate::trajectory::RobotTrajectory;
 mod search;
 mod sweep;
 
-use search::{Goal, search};
+use search::{Goal, forget, search};
 use sweep::Sweep;
 
 /// Orders of precedence tried for a retraction.
@@ -45,9 +45,12 @@ const RETRACT_ORDERS: usize = 6;
 
 /// A cluster is grown by at most this many rings of neighbours...
 const CLUSTER_GROWTH: usize = 1;
-/// ...and attempted only up to this many robots (a larger one means the
-/// field left too much undone for a local repair).
-const MAX_CLUSTER: usize = 64;
+/// ...and attempted only up to this many robots. A 500-robot plane where
+/// the field leaves 218 robots short needs one cluster of all 500 (with a
+/// limit of 64, 104 robots stayed short; without, all arrive, in about
+/// 5 minutes of planning, `csa plan --layout hex:500 --seed 0`); beyond a
+/// thousand the fold-and-deploy of one cluster takes too long to be of use.
+const MAX_CLUSTER: usize = 1024;
 
 /// At most this many path searches to find a robot that can make way.
 const MAKE_WAY_SEARCHES: usize = 300;
@@ -89,6 +92,36 @@ pub(crate) fn resolve(
                     || (angles[i].beta - targets[i].beta).abs() >= tolerance_deg)
         })
         .collect();
+    forget();
+    let report = resolve_clusters(
+        plane,
+        angles,
+        targets,
+        paths,
+        arrival_s,
+        t0,
+        margin_mm,
+        tolerance_deg,
+        &pending,
+    );
+    forget();
+    report
+}
+
+/// [`resolve`] for the robots `pending`.
+#[allow(clippy::too_many_arguments)]
+fn resolve_clusters(
+    plane: &FocalPlane,
+    angles: &mut [JointAngles],
+    targets: &[JointAngles],
+    paths: &mut [RobotTrajectory],
+    arrival_s: &mut [Option<f64>],
+    t0: f64,
+    margin_mm: f64,
+    tolerance_deg: f64,
+    pending: &[usize],
+) -> Report {
+    let n = plane.len();
     let mut report = Report {
         end_s: t0,
         ..Report::default()
@@ -100,7 +133,7 @@ pub(crate) fn resolve(
     // into groups that cannot touch each other; each is attempted on its
     // own, grown by one more ring if it fails.
     let mut stuck = vec![false; n];
-    for &i in &pending {
+    for &i in pending {
         stuck[i] = true;
     }
     // Every robot's fallback moves so far: their sweeps and when they end

@@ -28,11 +28,60 @@ pub(super) enum Goal {
     Retracted,
 }
 
+/// [`search_uncached`], remembered: a search is a pure function of the
+/// robot, its goal, the margin and the angles of the robot and of its
+/// neighbours, and the fallback asks the same question again and again
+/// (every wave re-searches every robot still waiting; on a 500-robot plane
+/// most of them wait for many waves). The last answer per robot and goal
+/// is kept with the angles it was given for; [`forget`] clears it.
+pub(super) fn search(
+    plane: &FocalPlane,
+    i: usize,
+    angles: &[JointAngles],
+    goal: Goal,
+    margin_mm: f64,
+) -> Option<Vec<JointAngles>> {
+    let (tag, ga, gb) = match goal {
+        Goal::Exact(t) => (0u8, t.alpha.to_bits(), t.beta.to_bits()),
+        Goal::Retracted => (1, 0, 0),
+    };
+    let key = (i, tag, ga, gb, margin_mm.to_bits());
+    let snapshot: Vec<u64> = std::iter::once(i)
+        .chain(plane.neighbours(i).iter().copied())
+        .flat_map(|k| [angles[k].alpha.to_bits(), angles[k].beta.to_bits()])
+        .collect();
+    if let Some(found) = MEMO.with_borrow(|memo| {
+        memo.get(&key)
+            .filter(|(seen, _)| *seen == snapshot)
+            .map(|(_, path)| path.clone())
+    }) {
+        return found;
+    }
+    let path = search_uncached(plane, i, angles, goal, margin_mm);
+    MEMO.with_borrow_mut(|memo| memo.insert(key, (snapshot, path.clone())));
+    path
+}
+
+/// Clears what [`search`] remembers: at the start and end of a fallback,
+/// whose plane (and so whose robot indices) may differ from the last one.
+pub(super) fn forget() {
+    MEMO.with_borrow_mut(std::collections::HashMap::clear);
+}
+
+/// Robot, goal kind and goal angles, margin (bits) -> the angles searched
+/// with (bits) and the answer.
+type Memo =
+    std::collections::HashMap<(usize, u8, u64, u64, u64), (Vec<u64>, Option<Vec<JointAngles>>)>;
+
+std::thread_local! {
+    static MEMO: std::cell::RefCell<Memo> = std::cell::RefCell::default();
+}
+
 /// A* on robot `i`'s joint grid (anchored at its current angles) to `goal`,
 /// every other robot standing at `angles`. Cells must keep `margin_mm` from
 /// every neighbour and fiducial (the start cell is exempt: it may already be
 /// closer, and the search then only leaves it). Cost: time at full speed.
-pub(super) fn search(
+fn search_uncached(
     plane: &FocalPlane,
     i: usize,
     angles: &[JointAngles],
