@@ -1,7 +1,7 @@
 //! Planning and verification of a seeded scenario (previous-observation
 //! start, optimal assignment, direct coordination), one thread: the 19-robot
-//! bench and a 500-robot hex plane. Larger planes are measured one run at a
-//! time with `csa experiment --layout hex:5000 --scenarios 1`.
+//! bench and a 100-robot hex plane. Larger planes take minutes a plan and
+//! are measured one run at a time, stage by stage, with `csa bench`.
 //!
 //! `cargo bench -p csa-core --bench planner`
 
@@ -25,7 +25,7 @@ mod native {
         group.sampling_mode(SamplingMode::Flat);
         group.sample_size(10);
         let params = CapfParams::default();
-        for robots in [19, 500] {
+        for robots in [19, 100] {
             let (plane, start, targets) = setup(robots, 1);
             group.bench_with_input(BenchmarkId::new("direct", robots), &robots, |b, _| {
                 b.iter(|| plan(&plane, &start, &targets, Coordination::Direct, &params).unwrap())
