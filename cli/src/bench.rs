@@ -61,8 +61,13 @@ pub fn run(args: &Args) -> Result<(), String> {
     if args.sizes.is_empty() || args.sizes.contains(&0) {
         return Err("--sizes needs robot counts above 0".into());
     }
-    if args.repeats == 0 {
-        return Err("--repeats must be at least 1".into());
+    if args.repeats == 0 || args.seed.checked_add(args.repeats).is_none() {
+        return Err("--repeats must be at least 1 (and --seed + --repeats a seed)".into());
+    }
+    if let Some(n) = args.sizes.iter().find(|&&n| n > 1_000_000) {
+        return Err(format!(
+            "--sizes: {n} robots is past the 1,000,000 this bench plans for"
+        ));
     }
     if !(args.budget.is_finite() && args.budget > 0.0) {
         return Err(format!(

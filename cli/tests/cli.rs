@@ -394,6 +394,14 @@ fn experiment_inputs_are_checked_before_any_file_is_written() {
             vec!["experiment", "bench19", "--layout", "/no/such.csv"],
             "/no/such.csv",
         ),
+        (
+            vec!["experiment", "bench19", "--trials", "1000000000000"],
+            "--trials",
+        ),
+        (
+            vec!["experiment", "bench19", "--seed", "18446744073709551615"],
+            "largest seed",
+        ),
     ] {
         let mut args = args.clone();
         args.extend(["--out", out.to_str().unwrap()]);

@@ -88,8 +88,20 @@ pub fn run(args: &Args) -> Result<(), String> {
             args.mode
         ));
     }
-    if args.trials == 0 {
-        return Err("--trials must be at least 1".into());
+    // A bound well past any real run, so that a slip of the keyboard is an
+    // error and not an attempt to list 10^12 jobs.
+    const MAX_TRIALS: u64 = 10_000_000;
+    if args.trials == 0 || args.trials > MAX_TRIALS {
+        return Err(format!(
+            "--trials must be 1 to {MAX_TRIALS}, got {}",
+            args.trials
+        ));
+    }
+    if args.seed.checked_add(args.trials).is_none() {
+        return Err(format!(
+            "--seed {} + --trials {} passes the largest seed",
+            args.seed, args.trials
+        ));
     }
     for c in &cases {
         plan::coordination(&c.coordination)?;
