@@ -13,8 +13,9 @@ use crate::peak;
 
 /// Time and peak heap memory of each stage (assignment, completeness
 /// condition, plan and verify) on hex planes of growing size, with the
-/// fitted scaling exponent (time ~ N^k). A stage whose run at one size
-/// takes longer than --budget is not run at the larger sizes.
+/// fitted scaling exponent (time ~ N^k). Planning is not run at a size
+/// where one run would take longer than --budget: measured at a smaller
+/// size, or predicted from the scaling so far.
 #[derive(Debug, clap::Args)]
 #[command(
     after_help = "Examples:\n  csa bench\n  csa bench --sizes 19,500,5000,20000 --repeats 3 --budget 600 --json\n\nRun the release build (cargo build --release): debug timings mean nothing."
@@ -29,7 +30,7 @@ pub struct Args {
     /// The first seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Seconds one run of a stage may take before larger sizes skip it.
+    /// Seconds one plan may take (measured or predicted) before it is skipped.
     #[arg(long, default_value_t = 60.0)]
     budget: f64,
     /// Print one JSON object.
@@ -81,7 +82,29 @@ pub fn run(args: &Args) -> Result<(), String> {
     let mut sizes = args.sizes.clone();
     sizes.sort_unstable();
     sizes.dedup();
+    if !args.json {
+        println!(
+            "one thread, {} scenario(s) per size from seed {} (median time, largest peak heap)",
+            args.repeats, args.seed
+        );
+        println!(
+            "{:>7} | {:>12} {:>10} | {:>12} {:>10} | {:>12} {:>10} {:>9}",
+            "robots", "assign ms", "MiB", "condition ms", "MiB", "plan ms", "MiB", "complete"
+        );
+    }
     for &n in &sizes {
+        // Planning is skipped where the scaling so far predicts more than
+        // the budget (exponent 2 until two sizes are measured).
+        if let Some(last) = rows.iter().rev().find(|r| r.plan.is_some()) {
+            let k = fit(rows
+                .iter()
+                .filter_map(|r| r.plan.as_ref().map(|m| (r.robots as f64, m.ms))))
+            .unwrap_or(2.0)
+            .max(1.0);
+            let ms = last.plan.as_ref().map_or(0.0, |m| m.ms);
+            let predicted = ms * (n as f64 / last.robots as f64).powf(k);
+            plan_skipped |= predicted > args.budget * 1e3;
+        }
         let plane = FocalPlane::new(
             &Layout::hex(n, csa_core::layout::DEFAULT_PITCH_MM),
             RobotGeometry::paper_bench(),
@@ -112,18 +135,20 @@ pub fn run(args: &Args) -> Result<(), String> {
             }
         }
         let [assign, condition, plan] = samples.map(|v| summarise(&v));
-        if !args.json {
-            eprintln!("hex:{n} measured");
-        }
         let over = plan.as_ref().is_some_and(|m| m.ms > args.budget * 1e3);
-        rows.push(Row {
+        let row = Row {
             robots: plane.len(),
             runs: args.repeats,
             assign: assign.expect("always measured"),
             condition: condition.expect("always measured"),
             complete: plan.as_ref().map(|_| complete),
             plan,
-        });
+        };
+        // Each size as soon as it is measured: long runs show progress.
+        if !args.json {
+            println!("{}", row_text(&row));
+        }
+        rows.push(row);
         plan_skipped |= over;
     }
     let exponents: Vec<_> = STAGES
@@ -154,36 +179,6 @@ pub fn run(args: &Args) -> Result<(), String> {
         );
         return Ok(());
     }
-    println!(
-        "one thread, {} scenario(s) per size from seed {} (median time, largest peak heap)",
-        args.repeats, args.seed
-    );
-    println!(
-        "{:>7} | {:>12} {:>10} | {:>12} {:>10} | {:>12} {:>10} {:>9}",
-        "robots", "assign ms", "MiB", "condition ms", "MiB", "plan ms", "MiB", "complete"
-    );
-    let mib = |b: usize| b as f64 / (1024.0 * 1024.0);
-    for r in &rows {
-        let plan = r.plan.as_ref().map_or_else(
-            || format!("{:>12} {:>10} {:>9}", "skipped", "", ""),
-            |m| {
-                format!(
-                    "{:>12.1} {:>10.2} {:>9}",
-                    m.ms,
-                    mib(m.peak_bytes),
-                    format!("{}/{}", r.complete.unwrap_or(0), r.runs)
-                )
-            },
-        );
-        println!(
-            "{:>7} | {:>12.2} {:>10.2} | {:>12.2} {:>10.2} | {plan}",
-            r.robots,
-            r.assign.ms,
-            mib(r.assign.peak_bytes),
-            r.condition.ms,
-            mib(r.condition.peak_bytes)
-        );
-    }
     for e in &exponents {
         let show = |v: &serde_json::Value| v.as_f64().map_or("-".into(), |k| format!("{k:.2}"));
         println!(
@@ -195,11 +190,35 @@ pub fn run(args: &Args) -> Result<(), String> {
     }
     if rows.iter().any(|r| r.plan.is_none()) {
         println!(
-            "plan skipped where a smaller size took over --budget {} s",
+            "plan skipped where it would take over --budget {} s (by the scaling so far)",
             args.budget
         );
     }
     Ok(())
+}
+
+/// One size as a table row.
+fn row_text(r: &Row) -> String {
+    let mib = |b: usize| b as f64 / (1024.0 * 1024.0);
+    let plan = r.plan.as_ref().map_or_else(
+        || format!("{:>12} {:>10} {:>9}", "skipped", "", ""),
+        |m| {
+            format!(
+                "{:>12.1} {:>10.2} {:>9}",
+                m.ms,
+                mib(m.peak_bytes),
+                format!("{}/{}", r.complete.unwrap_or(0), r.runs)
+            )
+        },
+    );
+    format!(
+        "{:>7} | {:>12.2} {:>10.2} | {:>12.2} {:>10.2} | {plan}",
+        r.robots,
+        r.assign.ms,
+        mib(r.assign.peak_bytes),
+        r.condition.ms,
+        mib(r.condition.peak_bytes)
+    )
 }
 
 /// Runs `f`, timing it and measuring its peak heap.
