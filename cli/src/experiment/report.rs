@@ -47,20 +47,17 @@ pub fn write(
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "# csa experiment `{}`: measured beside the seed paper\n",
-        header.suite
+        "# csa experiment `{}`{}: measured beside the seed paper\n",
+        header.suite,
+        match header.cases.first().map(|c| c.layout.as_str()) {
+            Some(l) if header.suite != "populations" && l != "bench19" => format!(" on `{l}`"),
+            _ => String::new(),
+        }
     );
     let _ = writeln!(
         md,
-        "Made by `csa experiment {} --trials {} --seed {} --mode {}{}` (results `{}`), csa {}, on {}, {}.\n",
-        header.suite,
-        header.trials,
-        header.first_seed,
-        header.mode,
-        header
-            .shard
-            .map(|s| format!(" --shard {s}"))
-            .unwrap_or_default(),
+        "Made by `{}` (results `{}`), csa {}, on {}; report written {}.\n",
+        command(header),
         results.display(),
         env!("CARGO_PKG_VERSION"),
         machine(),
@@ -154,6 +151,33 @@ pub fn write(
         let _ = writeln!(md, "{title}:\n\n![{title}]({file})\n");
     }
     crate::plan::write_atomically(&dir.join("README.md"), &md)
+}
+
+/// The command that makes this run again (its parameter file aside).
+fn command(header: &Header) -> String {
+    let mut cmd = format!(
+        "csa experiment {} --trials {} --seed {} --mode {}",
+        header.suite, header.trials, header.first_seed, header.mode
+    );
+    let layouts: Vec<&str> = header.cases.iter().map(|c| c.layout.as_str()).collect();
+    if header.suite == "populations" {
+        let sizes: Vec<&str> = layouts
+            .iter()
+            .filter_map(|l| l.strip_prefix("hex:"))
+            .collect();
+        if sizes != ["500", "1000", "3000", "5000"] {
+            let _ = write!(cmd, " --sizes {}", sizes.join(","));
+        }
+    } else if let Some(l) = layouts.first().filter(|l| **l != "bench19") {
+        let _ = write!(cmd, " --layout {l}");
+    }
+    if header.params != csa_core::planner::CapfParams::default() {
+        cmd.push_str(" --params FILE.toml");
+    }
+    if let Some(s) = header.shard {
+        let _ = write!(cmd, " --shard {s}");
+    }
+    cmd
 }
 
 fn rounds_table(md: &mut String, summaries: &[CaseSummary]) {
