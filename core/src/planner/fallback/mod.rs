@@ -92,36 +92,8 @@ pub(crate) fn resolve(
                     || (angles[i].beta - targets[i].beta).abs() >= tolerance_deg)
         })
         .collect();
+    // What `search` remembers is of this plane only.
     forget();
-    let report = resolve_clusters(
-        plane,
-        angles,
-        targets,
-        paths,
-        arrival_s,
-        t0,
-        margin_mm,
-        tolerance_deg,
-        &pending,
-    );
-    forget();
-    report
-}
-
-/// [`resolve`] for the robots `pending`.
-#[allow(clippy::too_many_arguments)]
-fn resolve_clusters(
-    plane: &FocalPlane,
-    angles: &mut [JointAngles],
-    targets: &[JointAngles],
-    paths: &mut [RobotTrajectory],
-    arrival_s: &mut [Option<f64>],
-    t0: f64,
-    margin_mm: f64,
-    tolerance_deg: f64,
-    pending: &[usize],
-) -> Report {
-    let n = plane.len();
     let mut report = Report {
         end_s: t0,
         ..Report::default()
@@ -133,7 +105,7 @@ fn resolve_clusters(
     // into groups that cannot touch each other; each is attempted on its
     // own, grown by one more ring if it fails.
     let mut stuck = vec![false; n];
-    for &i in pending {
+    for &i in &pending {
         stuck[i] = true;
     }
     // Every robot's fallback moves so far: their sweeps and when they end
@@ -193,6 +165,7 @@ fn resolve_clusters(
             }
         }
     }
+    forget();
     report
 }
 
