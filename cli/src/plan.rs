@@ -188,11 +188,19 @@ pub fn run(args: &Args) -> Result<ExitCode, String> {
             by_field,
             o.fallback_waves
         );
-        for r in o.robots.iter().filter(|r| !r.arrived) {
+        // A few lines say what is wrong; `--json` lists every robot.
+        const LISTED: usize = 20;
+        for r in o.robots.iter().filter(|r| !r.arrived).take(LISTED) {
             println!(
                 "  robot {} short: {}",
                 r.robot,
                 r.reason.as_deref().unwrap_or("")
+            );
+        }
+        if short.len() > LISTED {
+            println!(
+                "  ... and {} more (--json lists them all)",
+                short.len() - LISTED
             );
         }
         println!(
