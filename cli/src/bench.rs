@@ -94,7 +94,8 @@ pub fn run(args: &Args) -> Result<(), String> {
     }
     for &n in &sizes {
         // Planning is skipped where the scaling so far predicts more than
-        // the budget (exponent 2 until two sizes are measured).
+        // the budget (exponent 2 until two sizes are measured; at least 1,
+        // so a size that went over the budget stops the larger ones).
         if let Some(last) = rows.iter().rev().find(|r| r.plan.is_some()) {
             let k = fit(rows
                 .iter()
@@ -135,7 +136,6 @@ pub fn run(args: &Args) -> Result<(), String> {
             }
         }
         let [assign, condition, plan] = samples.map(|v| summarise(&v));
-        let over = plan.as_ref().is_some_and(|m| m.ms > args.budget * 1e3);
         let row = Row {
             robots: plane.len(),
             runs: args.repeats,
@@ -149,7 +149,6 @@ pub fn run(args: &Args) -> Result<(), String> {
             println!("{}", row_text(&row));
         }
         rows.push(row);
-        plan_skipped |= over;
     }
     let exponents: Vec<_> = STAGES
         .iter()

@@ -44,10 +44,7 @@ pub fn run(args: &Args) -> Result<ExitCode, String> {
             args.step
         ));
     }
-    let is_plan = serde_json::from_str::<serde_json::Value>(&text)
-        .ok()
-        .is_some_and(|v| v.get("format").is_some());
-    let (start, trajectory) = if is_plan {
+    let (start, trajectory) = if PlanDocument::names_a_format(&text) {
         let doc = PlanDocument::from_json(&text).map_err(|e| format!("{path}: {e}"))?;
         doc.check_plane(&plane)
             .map_err(|e| format!("{path}: {e} (--layout {})", args.plane.layout))?;

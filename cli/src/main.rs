@@ -7,6 +7,7 @@ mod assign;
 mod bench;
 mod check;
 mod experiment;
+mod files;
 mod inputs;
 mod layout;
 mod merge;

@@ -62,14 +62,11 @@ pub fn run(args: &Args) -> Result<(), String> {
             records.len()
         );
     }
-    let order = |r: &experiment::record::Record| {
-        (header.cases.iter().position(|c| c.name == r.case), r.seed)
-    };
-    records.sort_by_key(order);
+    header.sort(&mut records);
     store::write_all(&args.out, &header, &records)?;
     experiment::finish(
         &header,
-        &mut records,
+        &records,
         args.report.as_deref(),
         args.json,
         &args.out,

@@ -74,20 +74,6 @@ pub fn params(path: Option<&Path>) -> Result<CapfParams, String> {
     Ok(params)
 }
 
-/// Writes `text` to `path` whole or not at all (a temporary file renamed).
-pub fn write_atomically(path: &Path, text: &str) -> Result<(), String> {
-    let name = path.display();
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(format!(".tmp-{}", std::process::id()));
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, text)
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            format!("{name}: {e}")
-        })
-}
-
 pub fn run(args: &Args) -> Result<ExitCode, String> {
     let plane = args.plane.plane()?;
     let options = args.assignment.options()?;
@@ -132,7 +118,7 @@ pub fn run(args: &Args) -> Result<ExitCode, String> {
         (args.yaml.as_ref(), yaml),
     ] {
         if let (Some(path), Some(text)) = (path, text) {
-            write_atomically(path, &text)?;
+            crate::files::write_atomically(path, &text)?;
         }
     }
     let by_field = o.robots.iter().filter(|r| r.by_field).count();

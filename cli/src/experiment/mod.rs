@@ -190,25 +190,18 @@ pub fn run(args: &Args) -> Result<(), String> {
     })?;
     bar.finish_and_clear();
     records.extend(new);
-    finish(
-        &header,
-        &mut records,
-        args.report.as_deref(),
-        args.json,
-        &out,
-    )
+    header.sort(&mut records);
+    finish(&header, &records, args.report.as_deref(), args.json, &out)
 }
 
-/// Sorts, summarises, prints and reports the records of a run (or merge).
+/// Summarises, prints and reports the records of a run (or merge).
 pub fn finish(
     header: &Header,
-    records: &mut [record::Record],
+    records: &[record::Record],
     report: Option<&std::path::Path>,
     json_out: bool,
     file: &std::path::Path,
 ) -> Result<(), String> {
-    let order = |r: &record::Record| (header.cases.iter().position(|c| c.name == r.case), r.seed);
-    records.sort_by_key(order);
     let summaries = summary::summarise(header, records);
     if let Some(dir) = report {
         report::write(dir, header, &summaries, file)?;

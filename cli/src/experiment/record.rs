@@ -2,8 +2,8 @@
 
 use std::time::Instant;
 
+use csa_core::planner::CapfParams;
 use csa_core::planner::completeness::{MODIFICATION_STEPS, seek};
-use csa_core::planner::{CapfParams, Coordination};
 use csa_core::scenario::plane_radius_mm;
 use csa_core::{AssignmentOptions, Distribution, FocalPlane, Scenario, ScenarioSpec, assign};
 use serde::{Deserialize, Serialize};
@@ -143,11 +143,7 @@ fn fill(
     if !plan {
         return Ok(());
     }
-    let coordination = if case.coordination == "two-phase" {
-        Coordination::TwoPhase
-    } else {
-        Coordination::Direct
-    };
+    let coordination = crate::plan::coordination(&case.coordination)?;
     let clock = Instant::now();
     let p = csa_core::plan(plane, &s.start, &targets, coordination, params)
         .map_err(|e| e.to_string())?;

@@ -150,7 +150,7 @@ pub fn write(
     for (file, title) in plots {
         let _ = writeln!(md, "{title}:\n\n![{title}]({file})\n");
     }
-    crate::plan::write_atomically(&dir.join("README.md"), &md)
+    crate::files::write_atomically(&dir.join("README.md"), &md)
 }
 
 /// The command that makes this run again (its parameter file aside).

@@ -49,6 +49,11 @@ impl Header {
         })
     }
 
+    /// Sorts `records` in suite order: by case, then seed.
+    pub fn sort(&self, records: &mut [Record]) {
+        records.sort_by_key(|r| (self.cases.iter().position(|c| c.name == r.case), r.seed));
+    }
+
     /// The same run, sharding aside.
     pub fn same_run(&self, other: &Self) -> bool {
         Self {
@@ -139,5 +144,5 @@ pub fn write_all(path: &Path, header: &Header, records: &[Record]) -> Result<(),
         text.push_str(&serde_json::to_string(r).expect("plain data serialises"));
         text.push('\n');
     }
-    crate::plan::write_atomically(path, &text)
+    crate::files::write_atomically(path, &text)
 }

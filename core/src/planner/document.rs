@@ -14,6 +14,13 @@ pub const PLAN_FORMAT: &str = "csa-plan";
 /// The plan file version this build writes and reads.
 pub const PLAN_VERSION: u32 = 1;
 
+/// The first fields of a plan file, read before the rest.
+#[derive(Deserialize)]
+struct Header {
+    format: Option<String>,
+    version: Option<u32>,
+}
+
 /// A plan with its inputs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlanDocument {
@@ -79,13 +86,14 @@ impl PlanDocument {
         serde_json::to_string(self).expect("plain data serialises")
     }
 
+    /// Whether `text` is JSON that names a format at all (a plan file, good
+    /// or bad, rather than a controller file, whose keys are positioner ids).
+    pub fn names_a_format(text: &str) -> bool {
+        serde_json::from_str::<Header>(text).is_ok_and(|h| h.format.is_some())
+    }
+
     /// Reads a plan file, checking its format, version and shape.
     pub fn from_json(text: &str) -> Result<Self, DocumentError> {
-        #[derive(Deserialize)]
-        struct Header {
-            format: Option<String>,
-            version: Option<u32>,
-        }
         let header: Header =
             serde_json::from_str(text).map_err(|e| DocumentError::Format(e.to_string()))?;
         if header.format.as_deref() != Some(PLAN_FORMAT) {
