@@ -136,6 +136,60 @@ fn bench_scenarios_plan_safely() {
 }
 
 #[test]
+fn without_the_fallback_the_field_alone_is_reported() {
+    // With the fallback off the plan is the field's own: the robots it
+    // leaves short are named with how far they stopped, the trajectory
+    // still verifies, and exactly the robots the field brought in arrive.
+    let plane = FocalPlane::bench19();
+    let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, 1)).unwrap();
+    let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
+    let targets = a.final_configuration();
+    let field_only = CapfParams {
+        fallback: false,
+        ..CapfParams::default()
+    };
+    let alone = plan(
+        &plane,
+        &s.start,
+        &targets,
+        Coordination::Direct,
+        &field_only,
+    )
+    .unwrap();
+    let full = plan(
+        &plane,
+        &s.start,
+        &targets,
+        Coordination::Direct,
+        &CapfParams::default(),
+    )
+    .unwrap();
+    assert!(alone.verification.ok, "{:?}", alone.verification.violations);
+    assert_eq!(alone.outcome.fallback_waves, 0);
+    assert!(!alone.outcome.complete, "seed 1 needs the fallback");
+    assert!(full.outcome.complete);
+    for (i, r) in alone.outcome.robots.iter().enumerate() {
+        assert_eq!(r.arrived, r.by_field, "robot {}", r.robot);
+        assert_eq!(
+            r.by_field, full.outcome.robots[i].by_field,
+            "robot {}",
+            r.robot
+        );
+        match &r.reason {
+            None => assert!(r.arrived),
+            Some(why) => assert!(
+                why.contains("fallback is off") && why.contains("deg"),
+                "{why}"
+            ),
+        }
+    }
+    assert_eq!(
+        alone.outcome.arrived,
+        alone.outcome.robots.iter().filter(|r| r.by_field).count()
+    );
+}
+
+#[test]
 fn bad_input_is_a_typed_error() {
     let plane = FocalPlane::bench19();
     let folded = Configuration::folded(19);

@@ -50,8 +50,10 @@ pub struct Args {
     /// Worker threads (0: one per core).
     #[arg(long, default_value_t = 0)]
     threads: usize,
-    /// `plan` (assign, condition, coordinate, verify) or `condition` (assign
-    /// and the completeness condition with its rounds only: Table 2).
+    /// `plan` (assign, condition, coordinate, verify), `field` (the same
+    /// without the fallback: what the field alone does, fast enough for the
+    /// confusion matrix at 500 robots) or `condition` (assign and the
+    /// completeness condition with its rounds only: Table 2).
     #[arg(long, default_value = "plan")]
     mode: String,
     /// Run the slice K of N of the suite (1-based), e.g. `--shard 2/8`.
@@ -82,9 +84,9 @@ pub fn run(args: &Args) -> Result<(), String> {
     // Every input is checked before any file is touched.
     let cases = suite::cases(&args.suite, args.layout.as_deref(), &args.sizes)?;
     let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
-    if !["plan", "condition"].contains(&args.mode.as_str()) {
+    if !["plan", "field", "condition"].contains(&args.mode.as_str()) {
         return Err(format!(
-            "unknown mode {:?}; expected plan or condition",
+            "unknown mode {:?}; expected plan, field or condition",
             args.mode
         ));
     }
@@ -106,7 +108,10 @@ pub fn run(args: &Args) -> Result<(), String> {
     for c in &cases {
         plan::coordination(&c.coordination)?;
     }
-    let params = plan::params(args.params.as_deref())?;
+    let mut params = plan::params(args.params.as_deref())?;
+    if args.mode == "field" {
+        params.fallback = false;
+    }
     let planes: Vec<FocalPlane> = cases
         .iter()
         .map(|c| {
@@ -176,7 +181,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         )
         .expect("a valid template"),
     );
-    let plan_it = args.mode == "plan";
+    let plan_it = args.mode != "condition";
     let new: Vec<record::Record> = pool.install(|| {
         todo.par_iter()
             .map(|&(c, seed)| {

@@ -66,6 +66,10 @@ pub struct CapfParams {
     /// The field hands over to the fallback when no robot has come a degree
     /// closer to its target for this long (s).
     pub deadlock_s: f64,
+    /// Whether the fallback brings in the robots the field leaves short;
+    /// without it the plan is the field's alone (still verified), to see
+    /// what the paper's method does by itself.
+    pub fallback: bool,
 }
 
 impl Default for CapfParams {
@@ -84,6 +88,7 @@ impl Default for CapfParams {
             max_time_s: 40.0,
             deadlock_s: 4.0,
             completeness_tolerance_mm: 0.01,
+            fallback: true,
         }
     }
 }
@@ -322,9 +327,12 @@ pub fn plan(
             (paths, outcomes, offset + go.end_s)
         }
     };
-    let (mut paths, mut outcomes, mut end_s, mut fallback_waves) =
-        finish(plane, paths, outcomes, end_s, &targets, params);
-    if outcomes.iter().any(|o| !o.arrived) {
+    let (mut paths, mut outcomes, mut end_s, mut fallback_waves) = if params.fallback {
+        finish(plane, paths, outcomes, end_s, &targets, params)
+    } else {
+        (paths, outcomes, end_s, 0)
+    };
+    if params.fallback && outcomes.iter().any(|o| !o.arrived) {
         // A second strategy, without the field: fold and deploy the whole
         // cluster straight from the start configuration.
         let fresh: Vec<RobotTrajectory> = plane
@@ -351,6 +359,17 @@ pub fn plan(
         let second = finish(plane, fresh, waiting, 0.0, &targets, params);
         if second.1.iter().all(|o| o.arrived) {
             (paths, outcomes, end_s, fallback_waves) = second;
+        }
+    }
+    for (i, o) in outcomes.iter_mut().enumerate() {
+        if !o.arrived && o.reason.is_none() {
+            let e = paths[i].at(f64::INFINITY);
+            let off = (e.alpha - targets[i].alpha)
+                .abs()
+                .max((e.beta - targets[i].beta).abs());
+            o.reason = Some(format!(
+                "the field stopped it {off:.1} deg from its target and the fallback is off"
+            ));
         }
     }
     // Path length and oscillations (joint-velocity reversals) of the final

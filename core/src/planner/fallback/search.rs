@@ -169,6 +169,14 @@ fn search_uncached(
         let ce = clearance(end);
         (ce >= margin_mm && edge_free(a, end, ca, ce)).then_some(end)
     };
+    // A goal that collides with a robot standing still cannot be reached:
+    // one clearance says so, where the search would fill the whole free
+    // space to find out.
+    if let Goal::Exact(t) = goal
+        && clearance(t) < margin_mm
+    {
+        return None;
+    }
     let start = ((-a_lo) + (-b_lo) * wa as i64) as usize;
     SCRATCH.with_borrow_mut(|scratch| {
         scratch.reset(wa * wb);
@@ -180,10 +188,11 @@ fn search_uncached(
         } = scratch;
         cost[start] = 0.0;
         state[start] = clearance(from);
-        open.push((Reverse(Key(heuristic(from))), start));
+        open.push((Reverse(Key::new(heuristic(from), 0.0)), start));
         let step_a = GRID_DEG / va;
         let step_b = GRID_DEG / vb;
-        while let Some((Reverse(Key(f)), c)) = open.pop() {
+        while let Some((Reverse(key), c)) = open.pop() {
+            let f = key.f;
             let here = cell_angles(c);
             if f > cost[c] + heuristic(here) + 1e-12 {
                 continue;
@@ -231,7 +240,7 @@ fn search_uncached(
                 if nk < cost[nc] {
                     cost[nc] = nk;
                     parent[nc] = c;
-                    open.push((Reverse(Key(nk + heuristic(cell_angles(nc)))), nc));
+                    open.push((Reverse(Key::new(nk + heuristic(cell_angles(nc)), nk)), nc));
                 }
             }
         }
@@ -277,9 +286,26 @@ fn steps(from: f64, min: f64, max: f64) -> (i64, i64) {
     )
 }
 
-/// A cost ordered for the heap (costs are finite, never NaN).
+/// A cell's priority for the heap: its estimated total cost `f` (s), ties
+/// broken towards the larger cost so far `g` (s), the cell nearer the goal.
+/// With equal joint speeds the costs are Chebyshev distances and most open
+/// cells tie (up to rounding: `f` is compared in nanoseconds); expanding the
+/// deepest first goes straight for the goal instead of widening a front of
+/// equal cells. Costs are finite, never NaN.
 #[derive(Clone, Copy, PartialEq)]
-struct Key(f64);
+struct Key {
+    f: f64,
+    rank: (i64, i64),
+}
+
+impl Key {
+    fn new(f: f64, g: f64) -> Self {
+        Self {
+            f,
+            rank: ((f * 1e9).round() as i64, -(g * 1e9).round() as i64),
+        }
+    }
+}
 
 impl Eq for Key {}
 
@@ -291,6 +317,6 @@ impl PartialOrd for Key {
 
 impl Ord for Key {
     fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        self.0.total_cmp(&other.0)
+        self.rank.cmp(&other.rank)
     }
 }
