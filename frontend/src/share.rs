@@ -9,7 +9,7 @@ use crate::messages::{LayoutChoice, Setup, TargetChoice};
 use crate::work::{get_param as param, set_param};
 
 /// Query keys of the parameters, with the field they set.
-const PARAMS: [(&str, &str); 15] = [
+const PARAMS: [(&str, &str); 16] = [
     ("l1", "l1"),
     ("l2", "l2"),
     ("l3", "l3"),
@@ -23,6 +23,7 @@ const PARAMS: [(&str, &str); 15] = [
     ("tmax", "max_time_s"),
     ("ctol", "completeness_tolerance_mm"),
     ("stuck", "deadlock_s"),
+    ("fallback", "fallback"),
     ("va", "alpha_speed_dps"),
     ("vb", "beta_speed_dps"),
 ];
@@ -134,10 +135,11 @@ mod tests {
         s.params.l2 = 5.5;
         s.params.safety_mm = 3.5;
         s.speeds_dps.1 = 10.0;
+        s.params.fallback = false;
         let q = to_query(&s);
         assert_eq!(
             q,
-            "layout=hex:500&disabled=3,7&targets=normal&seed=42&coordination=two-phase&l2=5.5&d=3.5&vb=10"
+            "layout=hex:500&disabled=3,7&targets=normal&seed=42&coordination=two-phase&l2=5.5&d=3.5&fallback=0&vb=10"
         );
         let (back, problems) = from_query(&format!("?{q}"));
         assert!(problems.is_empty(), "{problems:?}");

@@ -269,6 +269,7 @@ pub fn get_param(setup: &Setup, field: &str) -> f64 {
         "max_time_s" => p.max_time_s,
         "completeness_tolerance_mm" => p.completeness_tolerance_mm,
         "deadlock_s" => p.deadlock_s,
+        "fallback" => f64::from(u8::from(p.fallback)),
         "alpha_speed_dps" => setup.speeds_dps.0,
         "beta_speed_dps" => setup.speeds_dps.1,
         _ => f64::NAN,
@@ -293,6 +294,8 @@ pub fn set_param(setup: &mut Setup, name: &str, value: f64) -> Result<(), String
         "max_time_s" => p.max_time_s = value,
         "completeness_tolerance_mm" => p.completeness_tolerance_mm = value,
         "deadlock_s" => p.deadlock_s = value,
+        // 1 on, 0 off (a link's `fallback=0`).
+        "fallback" => p.fallback = value != 0.0,
         "alpha_speed_dps" => setup.speeds_dps.0 = value,
         "beta_speed_dps" => setup.speeds_dps.1 = value,
         other => return Err(format!("no parameter {other:?}")),

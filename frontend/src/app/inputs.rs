@@ -218,6 +218,11 @@ pub fn SetupForm() -> impl IntoView {
                     <option value="direct">"direct"</option>
                     <option value="two-phase">"two-phase (fold first)"</option>
                 </select>
+                <label title="Off: the plan is the potential field's alone, to see what the paper's method does by itself">
+                    <input type="checkbox" data-testid="fallback" prop:checked=move || setup.with(|s| s.params.fallback)
+                        on:change=move |_| setup.update(|s| s.params.fallback = !s.params.fallback) />
+                    " fallback for robots the field leaves short"
+                </label>
             </fieldset>
             <fieldset>
                 <legend>"Field parameters"</legend>
