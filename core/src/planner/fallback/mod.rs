@@ -37,7 +37,7 @@ use crate::trajectory::RobotTrajectory;
 mod search;
 mod sweep;
 
-use search::{Goal, forget, search};
+use search::{Goal, forget, reachable_without, search};
 use sweep::Sweep;
 
 /// Orders of precedence tried for a retraction.
@@ -503,7 +503,10 @@ fn make_way(
     for &i in stuck {
         let arm = plane.capsule(i, angles[i]).segment;
         for &j in plane.neighbours(i) {
-            if !cluster[j] || point_segment_distance(plane.robots[j].base, arm) > reach {
+            if !cluster[j]
+                || point_segment_distance(plane.robots[j].base, arm) > reach
+                || !reachable_without(plane, i, angles, Goal::Retracted, margin_mm, j)
+            {
                 continue;
             }
             let here = angles[j];

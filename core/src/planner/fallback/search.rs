@@ -41,11 +41,36 @@ pub(super) fn search(
     goal: Goal,
     margin_mm: f64,
 ) -> Option<Vec<JointAngles>> {
+    remembered(plane, i, angles, goal, margin_mm, None)
+}
+
+/// Whether robot `i` could reach `goal` if its neighbour `absent` were not
+/// there at all. Taking an arm away only frees space, so `false` means no
+/// pose of `absent` lets `i` through: one search instead of one per pose.
+pub(super) fn reachable_without(
+    plane: &FocalPlane,
+    i: usize,
+    angles: &[JointAngles],
+    goal: Goal,
+    margin_mm: f64,
+    absent: usize,
+) -> bool {
+    remembered(plane, i, angles, goal, margin_mm, Some(absent)).is_some()
+}
+
+fn remembered(
+    plane: &FocalPlane,
+    i: usize,
+    angles: &[JointAngles],
+    goal: Goal,
+    margin_mm: f64,
+    absent: Option<usize>,
+) -> Option<Vec<JointAngles>> {
     let (tag, ga, gb) = match goal {
         Goal::Exact(t) => (0u8, t.alpha.to_bits(), t.beta.to_bits()),
         Goal::Retracted => (1, 0, 0),
     };
-    let key = (i, tag, ga, gb, margin_mm.to_bits());
+    let key = (i, tag, ga, gb, margin_mm.to_bits(), absent);
     let snapshot: Vec<u64> = std::iter::once(i)
         .chain(plane.neighbours(i).iter().copied())
         .flat_map(|k| [angles[k].alpha.to_bits(), angles[k].beta.to_bits()])
@@ -57,7 +82,7 @@ pub(super) fn search(
     }) {
         return found;
     }
-    let path = search_uncached(plane, i, angles, goal, margin_mm);
+    let path = search_uncached(plane, i, angles, goal, margin_mm, absent);
     MEMO.with_borrow_mut(|memo| memo.insert(key, (snapshot, path.clone())));
     path
 }
@@ -68,17 +93,19 @@ pub(super) fn forget() {
     MEMO.with_borrow_mut(std::collections::HashMap::clear);
 }
 
-/// Robot, goal kind and goal angles, margin (bits) -> the angles searched
-/// with (bits) and the answer.
-type Memo =
-    std::collections::HashMap<(usize, u8, u64, u64, u64), (Vec<u64>, Option<Vec<JointAngles>>)>;
+/// Robot, goal kind and goal angles, margin (bits), the neighbour left
+/// out -> the angles searched with (bits) and the answer.
+type Memo = std::collections::HashMap<
+    (usize, u8, u64, u64, u64, Option<usize>),
+    (Vec<u64>, Option<Vec<JointAngles>>),
+>;
 
 std::thread_local! {
     static MEMO: std::cell::RefCell<Memo> = std::cell::RefCell::default();
 }
 
 /// A* on robot `i`'s joint grid (anchored at its current angles) to `goal`,
-/// every other robot standing at `angles`. Cells must keep `margin_mm` from
+/// every other robot (but `absent`) standing at `angles`. Cells must keep `margin_mm` from
 /// every neighbour and fiducial (the start cell is exempt: it may already be
 /// closer, and the search then only leaves it). Cost: time at full speed.
 fn search_uncached(
@@ -87,6 +114,7 @@ fn search_uncached(
     angles: &[JointAngles],
     goal: Goal,
     margin_mm: f64,
+    absent: Option<usize>,
 ) -> Option<Vec<JointAngles>> {
     let g = &plane.geometry;
     let from = angles[i];
@@ -111,6 +139,7 @@ fn search_uncached(
     let others: Vec<_> = plane
         .neighbours(i)
         .iter()
+        .filter(|&&k| Some(k) != absent)
         .map(|&k| {
             let c = plane.capsule(k, angles[k]);
             let (mid, half) = bounds(c.segment);
@@ -318,5 +347,56 @@ impl PartialOrd for Key {
 impl Ord for Key {
     fn cmp(&self, other: &Self) -> std::cmp::Ordering {
         self.rank.cmp(&other.rank)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    use super::*;
+    use crate::{Scenario, ScenarioSpec};
+
+    /// Leaving a neighbour out only frees space: whenever a robot can
+    /// retract with the neighbour standing somewhere, it can without it.
+    /// And a retraction that is found keeps the margin and ends folded.
+    #[test]
+    fn leaving_a_neighbour_out_never_loses_a_path() {
+        let plane = FocalPlane::bench19();
+        let margin = 0.1;
+        let (mut found, mut barred) = (0, 0);
+        for seed in 0..4 {
+            let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
+            let angles = s.start.angles;
+            forget();
+            for i in 0..plane.len() {
+                let path = search(&plane, i, &angles, Goal::Retracted, margin);
+                for &j in plane.neighbours(i) {
+                    let without = reachable_without(&plane, i, &angles, Goal::Retracted, margin, j);
+                    assert!(
+                        path.is_none() || without,
+                        "seed {seed} robot {i} without {j}"
+                    );
+                }
+                match path {
+                    Some(cells) => {
+                        found += 1;
+                        let end = cells.last().unwrap();
+                        assert_eq!(end.beta, 180.0);
+                        for c in &cells[1..] {
+                            let capsule = plane.capsule(i, *c);
+                            for &k in plane.neighbours(i) {
+                                let other = plane.capsule(k, angles[k]);
+                                assert!(capsule.clearance(&other) >= margin);
+                            }
+                        }
+                    }
+                    None => barred += 1,
+                }
+            }
+        }
+        forget();
+        assert!(found > 50, "{found} retractions found, {barred} barred");
     }
 }
