@@ -58,6 +58,8 @@ pub(super) fn reachable_without(
     remembered(plane, i, angles, goal, margin_mm, Some(absent)).is_some()
 }
 
+/// The memo in front of [`search_uncached`], for [`search`] and
+/// [`reachable_without`].
 fn remembered(
     plane: &FocalPlane,
     i: usize,
@@ -105,9 +107,10 @@ std::thread_local! {
 }
 
 /// A* on robot `i`'s joint grid (anchored at its current angles) to `goal`,
-/// every other robot (but `absent`) standing at `angles`. Cells must keep `margin_mm` from
-/// every neighbour and fiducial (the start cell is exempt: it may already be
-/// closer, and the search then only leaves it). Cost: time at full speed.
+/// every other robot (but `absent`) standing at `angles`. Cells must keep
+/// `margin_mm` from every neighbour and fiducial (the start cell is exempt:
+/// it may already be closer, and the search then only leaves it). Cost:
+/// time at full speed.
 fn search_uncached(
     plane: &FocalPlane,
     i: usize,
