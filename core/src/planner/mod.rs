@@ -361,8 +361,9 @@ pub fn plan(
             (paths, outcomes, end_s, fallback_waves) = second;
         }
     }
-    for (i, o) in outcomes.iter_mut().enumerate() {
-        if !o.arrived && o.reason.is_none() {
+    // With the fallback on, every robot it leaves short has its reason.
+    for (i, o) in outcomes.iter_mut().enumerate().filter(|_| !params.fallback) {
+        if !o.arrived {
             let e = paths[i].at(f64::INFINITY);
             let off = (e.alpha - targets[i].alpha)
                 .abs()

@@ -47,11 +47,12 @@ pub fn LinePlot(
             view! { <polyline class=format!("series {class}") points=d><title>{name.clone()}</title></polyline> }
         })
         .collect_view();
-    let legend = series
-        .iter()
-        .enumerate()
-        .map(|(k, (name, class, _))| view! { <text class=format!("legend {class}") x=W - 8.0 y=14.0 + 12.0 * k as f64>{name.clone()}</text> })
-        .collect_view();
+    let legend = legend(
+        series
+            .iter()
+            .map(|(name, class, _)| (name.clone(), *class))
+            .collect(),
+    );
     let mark = move || {
         marker.map(|m| {
             let x = sx(m.get().clamp(x0, x1));
@@ -111,11 +112,12 @@ pub fn Histogram(
         .enumerate()
         .map(|(b, l)| view! { <text class="tick mid" x=PAD + (b as f64 + 0.5) * slot y=H - 6.0>{l.clone()}</text> })
         .collect_view();
-    let legend = series
-        .iter()
-        .enumerate()
-        .map(|(k, (name, class, _))| view! { <text class=format!("legend {class}") x=W - 8.0 y=14.0 + 12.0 * k as f64>{name.clone()}</text> })
-        .collect_view();
+    let legend = legend(
+        series
+            .iter()
+            .map(|(name, class, _)| (name.clone(), *class))
+            .collect(),
+    );
     view! {
         <figure class="plot" data-testid=testid>
             <figcaption>{title}</figcaption>
@@ -154,4 +156,13 @@ pub fn MotionPlots() -> impl IntoView {
             }
         })
     }
+}
+
+/// One line of legend per series (name, CSS class), top right.
+fn legend(series: Vec<(String, &'static str)>) -> impl IntoView {
+    series
+        .into_iter()
+        .enumerate()
+        .map(|(k, (name, class))| view! { <text class=format!("legend {class}") x=W - 8.0 y=14.0 + 12.0 * k as f64>{name}</text> })
+        .collect_view()
 }
