@@ -156,12 +156,18 @@ fn without_the_fallback_the_field_alone_is_reported() {
         &field_only,
     )
     .unwrap();
+    // The fallback continuing from where the field stopped (not from the
+    // start), so the robots the field brought in are the same.
+    let from_field = CapfParams {
+        fallback_from_start: false,
+        ..CapfParams::default()
+    };
     let full = plan(
         &plane,
         &s.start,
         &targets,
         Coordination::Direct,
-        &CapfParams::default(),
+        &from_field,
     )
     .unwrap();
     assert!(alone.verification.ok, "{:?}", alone.verification.violations);
@@ -186,6 +192,51 @@ fn without_the_fallback_the_field_alone_is_reported() {
     assert_eq!(
         alone.outcome.arrived,
         alone.outcome.robots.iter().filter(|r| r.by_field).count()
+    );
+}
+
+#[test]
+fn when_every_robot_would_refold_the_fallback_starts_from_the_start() {
+    // Bench seed 1: the field leaves robots short all over the bench, so
+    // the fallback's clusters hold every robot. Planned from the start
+    // configuration, no robot owes its arrival to the field, and the
+    // coordination is shorter than folding everything away again from
+    // where the field stopped.
+    let plane = FocalPlane::bench19();
+    let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, 1)).unwrap();
+    let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
+    let targets = a.final_configuration();
+    let restart = plan(
+        &plane,
+        &s.start,
+        &targets,
+        Coordination::Direct,
+        &CapfParams::default(),
+    )
+    .unwrap();
+    let from_field = CapfParams {
+        fallback_from_start: false,
+        ..CapfParams::default()
+    };
+    let resumed = plan(
+        &plane,
+        &s.start,
+        &targets,
+        Coordination::Direct,
+        &from_field,
+    )
+    .unwrap();
+    for p in [&restart, &resumed] {
+        assert!(p.outcome.complete, "{:?}", p.verification.violations);
+        assert!(p.outcome.fallback_waves > 0);
+    }
+    assert!(restart.outcome.robots.iter().all(|r| !r.by_field));
+    assert!(resumed.outcome.robots.iter().any(|r| r.by_field));
+    assert!(
+        restart.outcome.coordination_time_s < resumed.outcome.coordination_time_s,
+        "from the start {} s, from the field {} s",
+        restart.outcome.coordination_time_s,
+        resumed.outcome.coordination_time_s
     );
 }
 
@@ -323,4 +374,4 @@ fn same_seed_same_plan_everywhere() {
     assert_eq!(plan_digest(&p), EXPECTED_HEX7_SEED_8);
 }
 
-const EXPECTED_HEX7_SEED_8: u64 = 0x5f12_ebc1_ba2b_2ae3;
+const EXPECTED_HEX7_SEED_8: u64 = 0xf08c_0f81_6619_cf2b;

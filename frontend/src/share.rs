@@ -9,7 +9,7 @@ use crate::messages::{LayoutChoice, Setup, TargetChoice};
 use crate::work::{get_param as param, set_param};
 
 /// Query keys of the parameters, with the field they set.
-const PARAMS: [(&str, &str); 16] = [
+const PARAMS: &[(&str, &str)] = &[
     ("l1", "l1"),
     ("l2", "l2"),
     ("l3", "l3"),
@@ -24,6 +24,7 @@ const PARAMS: [(&str, &str); 16] = [
     ("ctol", "completeness_tolerance_mm"),
     ("stuck", "deadlock_s"),
     ("fallback", "fallback"),
+    ("restart", "fallback_from_start"),
     ("va", "alpha_speed_dps"),
     ("vb", "beta_speed_dps"),
 ];
@@ -136,10 +137,11 @@ mod tests {
         s.params.safety_mm = 3.5;
         s.speeds_dps.1 = 10.0;
         s.params.fallback = false;
+        s.params.fallback_from_start = false;
         let q = to_query(&s);
         assert_eq!(
             q,
-            "layout=hex:500&disabled=3,7&targets=normal&seed=42&coordination=two-phase&l2=5.5&d=3.5&fallback=0&vb=10"
+            "layout=hex:500&disabled=3,7&targets=normal&seed=42&coordination=two-phase&l2=5.5&d=3.5&fallback=0&restart=0&vb=10"
         );
         let (back, problems) = from_query(&format!("?{q}"));
         assert!(problems.is_empty(), "{problems:?}");

@@ -270,6 +270,7 @@ pub fn get_param(setup: &Setup, field: &str) -> f64 {
         "completeness_tolerance_mm" => p.completeness_tolerance_mm,
         "deadlock_s" => p.deadlock_s,
         "fallback" => f64::from(u8::from(p.fallback)),
+        "fallback_from_start" => f64::from(u8::from(p.fallback_from_start)),
         "alpha_speed_dps" => setup.speeds_dps.0,
         "beta_speed_dps" => setup.speeds_dps.1,
         _ => f64::NAN,
@@ -296,6 +297,7 @@ pub fn set_param(setup: &mut Setup, name: &str, value: f64) -> Result<(), String
         "deadlock_s" => p.deadlock_s = value,
         // 1 on, 0 off (a link's `fallback=0`).
         "fallback" => p.fallback = value != 0.0,
+        "fallback_from_start" => p.fallback_from_start = value != 0.0,
         "alpha_speed_dps" => setup.speeds_dps.0 = value,
         "beta_speed_dps" => setup.speeds_dps.1 = value,
         other => return Err(format!("no parameter {other:?}")),

@@ -70,6 +70,13 @@ pub struct CapfParams {
     /// without it the plan is the field's alone (still verified), to see
     /// what the paper's method does by itself.
     pub fallback: bool,
+    /// When the robots the field leaves short and every robot that can
+    /// touch them are all the working robots, whether the fallback starts
+    /// from the start configuration (the field's motion dropped: the
+    /// fallback would fold it all away again) rather than from where the
+    /// field stopped. Either way the other is tried if the first leaves a
+    /// robot short.
+    pub fallback_from_start: bool,
 }
 
 impl Default for CapfParams {
@@ -89,6 +96,7 @@ impl Default for CapfParams {
             deadlock_s: 4.0,
             completeness_tolerance_mm: 0.01,
             fallback: true,
+            fallback_from_start: true,
         }
     }
 }
@@ -327,40 +335,12 @@ pub fn plan(
             (paths, outcomes, offset + go.end_s)
         }
     };
-    let (mut paths, mut outcomes, mut end_s, mut fallback_waves) = if params.fallback {
-        finish(plane, paths, outcomes, end_s, &targets, params)
+    let field = (paths, outcomes, end_s, 0);
+    let (paths, mut outcomes, end_s, fallback_waves) = if params.fallback {
+        fall_back(plane, start, field, &targets, params)
     } else {
-        (paths, outcomes, end_s, 0)
+        field
     };
-    if params.fallback && outcomes.iter().any(|o| !o.arrived) {
-        // A second strategy, without the field: fold and deploy the whole
-        // cluster straight from the start configuration.
-        let fresh: Vec<RobotTrajectory> = plane
-            .robots
-            .iter()
-            .zip(&start.angles)
-            .map(|(r, a)| RobotTrajectory {
-                robot: r.id,
-                alpha: JointPath::hold(a.alpha),
-                beta: JointPath::hold(a.beta),
-            })
-            .collect();
-        let waiting: Vec<RobotOutcome> = outcomes
-            .iter()
-            .enumerate()
-            .map(|(i, o)| RobotOutcome {
-                arrived: !plane.robots[i].enabled || start.angles[i] == targets[i],
-                arrival_s: 0.0,
-                by_field: false,
-                reason: None,
-                ..o.clone()
-            })
-            .collect();
-        let second = finish(plane, fresh, waiting, 0.0, &targets, params);
-        if second.1.iter().all(|o| o.arrived) {
-            (paths, outcomes, end_s, fallback_waves) = second;
-        }
-    }
     // With the fallback on, every robot it leaves short has its reason.
     for (i, o) in outcomes.iter_mut().enumerate().filter(|_| !params.fallback) {
         if !o.arrived {
@@ -434,6 +414,72 @@ pub fn plan(
     })
 }
 
+/// Paths, outcomes, end time (s) and fallback waves of a coordination.
+type Finished = (Vec<RobotTrajectory>, Vec<RobotOutcome>, f64, usize);
+
+/// Brings in what the field left short, by one of two strategies: the
+/// fallback from where the field stopped, or the fallback alone from the
+/// start configuration (the field's motion dropped). When every robot
+/// would be in a fallback cluster (the robots short and every robot that
+/// can touch them), the field's motion would all be folded away again, so
+/// the start is tried first: on 100 bench scenarios it coordinated faster
+/// in every one (`docs/algorithm.md`). The other strategy is tried when
+/// the first leaves a robot short.
+fn fall_back(
+    plane: &FocalPlane,
+    start: &Configuration,
+    field: Finished,
+    targets: &[JointAngles],
+    params: &CapfParams,
+) -> Finished {
+    if field.1.iter().all(|o| o.arrived) {
+        return field;
+    }
+    let short: Vec<bool> = field.1.iter().map(|o| !o.arrived).collect();
+    let from_start = |outcomes: &[RobotOutcome]| {
+        let fresh: Vec<RobotTrajectory> = plane
+            .robots
+            .iter()
+            .zip(&start.angles)
+            .map(|(r, a)| RobotTrajectory {
+                robot: r.id,
+                alpha: JointPath::hold(a.alpha),
+                beta: JointPath::hold(a.beta),
+            })
+            .collect();
+        let waiting: Vec<RobotOutcome> = outcomes
+            .iter()
+            .enumerate()
+            .map(|(i, o)| RobotOutcome {
+                arrived: !plane.robots[i].enabled || start.angles[i] == targets[i],
+                arrival_s: 0.0,
+                by_field: false,
+                reason: None,
+                ..o.clone()
+            })
+            .collect();
+        finish(plane, fresh, waiting, 0.0, targets, params)
+    };
+    let complete = |f: &Finished| f.1.iter().all(|o| o.arrived);
+    if params.fallback_from_start && fallback::clusters_cover_all(plane, &short) {
+        let first = from_start(&field.1);
+        if complete(&first) {
+            return first;
+        }
+        let (p, o, e, _) = field;
+        let second = finish(plane, p, o, e, targets, params);
+        return if complete(&second) { second } else { first };
+    }
+    let outcomes = field.1.clone();
+    let (p, o, e, _) = field;
+    let first = finish(plane, p, o, e, targets, params);
+    if complete(&first) {
+        return first;
+    }
+    let second = from_start(&outcomes);
+    if complete(&second) { second } else { first }
+}
+
 /// Runs the fallback on what the field left short, if anything: the paths,
 /// outcomes, end time (s) and fallback waves.
 fn finish(
@@ -443,7 +489,7 @@ fn finish(
     mut end_s: f64,
     targets: &[JointAngles],
     params: &CapfParams,
-) -> (Vec<RobotTrajectory>, Vec<RobotOutcome>, f64, usize) {
+) -> Finished {
     if outcomes.iter().all(|o| o.arrived) {
         return (paths, outcomes, end_s, 0);
     }

@@ -223,6 +223,11 @@ pub fn SetupForm() -> impl IntoView {
                         on:change=move |_| setup.update(|s| s.params.fallback = !s.params.fallback) />
                     " fallback for robots the field leaves short"
                 </label>
+                <label title="When the fallback would fold every robot anyway, plan it from the start configuration instead of from where the field stopped (off: always from where the field stopped)">
+                    <input type="checkbox" data-testid="fallback-from-start" prop:checked=move || setup.with(|s| s.params.fallback_from_start)
+                        on:change=move |_| setup.update(|s| s.params.fallback_from_start = !s.params.fallback_from_start) />
+                    " fallback from the start when it refolds every robot"
+                </label>
             </fieldset>
             <fieldset>
                 <legend>"Field parameters"</legend>

@@ -36,6 +36,7 @@ use crate::trajectory::RobotTrajectory;
 
 mod search;
 mod sweep;
+mod timing;
 
 use search::{Goal, forget, reachable_without, search};
 use sweep::Sweep;
@@ -241,27 +242,38 @@ fn schedule(
     report: &mut Report,
 ) {
     for wave in waves {
-        let starts: Vec<(f64, Sweep)> = wave
-            .iter()
-            .map(|(i, cells)| {
-                let sweep = Sweep::new(plane, *i, cells);
-                let own = history[*i].last().map_or(t0, |m| m.1);
-                let start = plane
-                    .neighbours(*i)
-                    .iter()
-                    .flat_map(|&k| &history[k])
-                    .filter(|m| !m.0.clear_of(&sweep, margin_mm))
-                    .map(|m| m.1)
-                    .fold(own, f64::max);
-                (start, sweep)
-            })
-            .collect();
-        for ((i, cells), (start, sweep)) in wave.iter().zip(starts) {
+        for (i, cells) in wave {
+            let sweep = Sweep::new(plane, *i, cells);
+            let own = history[*i].last().map_or(t0, |m| m.1);
+            // When each neighbour's last move that meets this one's sweep
+            // ends.
+            let waits: Vec<f64> = plane
+                .neighbours(*i)
+                .iter()
+                .map(|&k| {
+                    history[k]
+                        .iter()
+                        .filter(|m| !m.0.clear_of(&sweep, margin_mm))
+                        .map(|m| m.1)
+                        .fold(f64::NEG_INFINITY, f64::max)
+                })
+                .collect();
+            let sweep_start = waits.iter().copied().fold(own, f64::max);
+            let start = timing::earliest_start(plane, *i, cells, paths, &waits, own, sweep_start);
             let end = run_move(plane, *i, cells, paths, angles, start);
             report.end_s = report.end_s.max(end);
             history[*i].push((sweep, end));
         }
     }
+}
+
+/// Whether the robots marked `short` and every robot that can touch one of
+/// them are all the working robots: the clusters the fallback would fold.
+pub(crate) fn clusters_cover_all(plane: &FocalPlane, short: &[bool]) -> bool {
+    ring(plane, short)
+        .iter()
+        .zip(&plane.robots)
+        .all(|(&m, r)| m || !r.enabled)
 }
 
 /// The robots marked and every robot that can touch one of them.
@@ -557,34 +569,23 @@ fn run_move(
     angles: &mut [JointAngles],
     t: f64,
 ) -> f64 {
-    let g = &plane.geometry;
     let path = &mut paths[i];
-    for p in [&mut path.alpha, &mut path.beta] {
-        if p.end_s() < t {
-            let last = p.points.last().expect("paths have a point").1;
-            p.points.push((t, last));
-        }
-    }
-    let mut tk = t;
     // From where the path really stands (dropped steps leave it up to 1e-3
     // degrees from the planned cell).
-    let mut last = path.at(f64::INFINITY);
-    for &next in &cells[1..] {
-        let dt = ((next.alpha - last.alpha).abs() / g.alpha_speed_dps)
-            .max((next.beta - last.beta).abs() / g.beta_speed_dps);
-        // Steps under 1e-4 s (about 1e-3 degrees, a tenth of the arrival
-        // tolerance) are dropped: at a clock of minutes their speed would be
-        // at the mercy of rounding.
-        if dt < 1e-4 {
-            continue;
+    let from = path.at(f64::INFINITY);
+    let mv = timing::timed_move(plane, i, from, cells, t);
+    for (p, m) in [(&mut path.alpha, mv.alpha), (&mut path.beta, mv.beta)] {
+        if p.end_s() < t {
+            p.points.push(m.points[0]);
         }
-        tk += dt;
-        path.alpha.points.push((tk, next.alpha));
-        path.beta.points.push((tk, next.beta));
-        last = next;
+        p.points.extend_from_slice(&m.points[1..]);
     }
-    angles[i] = last;
-    tk
+    angles[i] = path.at(f64::INFINITY);
+    end_of(path).max(t)
+}
+
+fn end_of(path: &RobotTrajectory) -> f64 {
+    path.alpha.end_s().max(path.beta.end_s())
 }
 
 /// One wave: among `candidates` (in order of precedence), the robots that
