@@ -209,6 +209,36 @@ fn search_uncached(
     {
         return None;
     }
+    if COARSE.get()
+        && !coarse_reachable(
+            (a_lo, a_hi),
+            (b_lo, b_hi),
+            |ka, kb| {
+                clearance(JointAngles::new(
+                    from.alpha + ka * GRID_DEG,
+                    from.beta + kb * GRID_DEG,
+                ))
+            },
+            |ka, kb| match goal {
+                Goal::Exact(t) => {
+                    (t.alpha - (from.alpha + ka as f64 * GRID_DEG)).abs() <= GRID_DEG + 1e-9
+                        && (t.beta - (from.beta + kb as f64 * GRID_DEG)).abs() <= GRID_DEG + 1e-9
+                }
+                Goal::Retracted => {
+                    (180.0 - (from.beta + kb as f64 * GRID_DEG)).abs() <= GRID_DEG + 1e-9
+                }
+            },
+            |ka, kb| {
+                heuristic(JointAngles::new(
+                    from.alpha + ka * GRID_DEG,
+                    from.beta + kb * GRID_DEG,
+                ))
+            },
+            margin_mm - coarse_slack_mm(plane),
+        )
+    {
+        return None;
+    }
     let start = ((-a_lo) + (-b_lo) * wa as i64) as usize;
     SCRATCH.with_borrow_mut(|scratch| {
         scratch.reset(wa * wb);
@@ -280,6 +310,92 @@ fn search_uncached(
     })
 }
 
+/// Cells per side of a block of the coarse pre-check.
+const BLOCK: i64 = 4;
+
+/// How far any point of a robot's capsule moves when each joint turns by
+/// up to half a block (mm): from a block's centre to any of its cells
+/// (`alpha_len |da| + rho (|da| + |db|)`, the chords under the arcs, rho
+/// the capsule axis's farthest point from the elbow).
+fn coarse_slack_mm(plane: &FocalPlane) -> f64 {
+    let g = &plane.geometry;
+    let rho = g.collision_start_mm.abs().max(g.collision_end_mm.abs());
+    let half = (BLOCK - 1) as f64 / 2.0 * GRID_DEG;
+    (g.alpha_len_mm * half + rho * 2.0 * half).to_radians()
+}
+
+/// Whether the grid search could succeed, judged on blocks of `BLOCK` x
+/// `BLOCK` cells: `false` only when it surely fails. A failed search fills
+/// the robot's whole free space (tens of thousands of cells, most of a
+/// retraction's time where robots are stuck); this fills it in blocks, a
+/// sixteenth of the clearances.
+///
+/// Why `false` is sure: a block is passable when the clearance at its
+/// centre (`clearance(ka, kb)`, fractional cell offsets from the start) is
+/// at least `floor_mm`, the margin less [`coarse_slack_mm`], or when it
+/// holds the start cell. Every cell of a fine path but the start keeps the
+/// margin, so its block's centre keeps the margin less the slack; steps
+/// between neighbouring cells are steps between the same or neighbouring
+/// blocks; and the path ends on a cell within a step of the goal
+/// (`near_goal(ka, kb)`, whole cell offsets), whose block is searched
+/// for. So a fine path maps onto a block path that this finds.
+fn coarse_reachable(
+    (a_lo, a_hi): (i64, i64),
+    (b_lo, b_hi): (i64, i64),
+    clearance: impl Fn(f64, f64) -> f64,
+    near_goal: impl Fn(i64, i64) -> bool,
+    towards: impl Fn(f64, f64) -> f64,
+    floor_mm: f64,
+) -> bool {
+    let blocks = |lo: i64, hi: i64| (hi - lo) / BLOCK + 1;
+    let (na, nb) = (blocks(a_lo, a_hi), blocks(b_lo, b_hi));
+    // A block's cells, as offsets from the start: lo..=hi on each axis.
+    let span = |lo: i64, hi: i64, k: i64| (lo + k * BLOCK, (lo + k * BLOCK + BLOCK - 1).min(hi));
+    let is_goal = |x: i64, y: i64| {
+        let ((a0, a1), (b0, b1)) = (span(a_lo, a_hi, x), span(b_lo, b_hi, y));
+        (b0..=b1).any(|kb| (a0..=a1).any(|ka| near_goal(ka, kb)))
+    };
+    let start = ((-a_lo) / BLOCK, (-b_lo) / BLOCK);
+    let mut seen = vec![false; (na * nb) as usize];
+    let index = |x: i64, y: i64| (x + y * na) as usize;
+    seen[index(start.0, start.1)] = true;
+    // Best first, nearest the goal (`towards`, fractional cell offsets):
+    // the answer is the same in any order, and where it is yes this one
+    // finds it soonest.
+    let key = |x: i64, y: i64| {
+        let ((a0, a1), (b0, b1)) = (span(a_lo, a_hi, x), span(b_lo, b_hi, y));
+        Reverse(((towards((a0 + a1) as f64 / 2.0, (b0 + b1) as f64 / 2.0)) * 1e6) as i64)
+    };
+    let mut todo = BinaryHeap::from([(key(start.0, start.1), start)]);
+    while let Some((_, (x, y))) = todo.pop() {
+        if is_goal(x, y) {
+            return true;
+        }
+        for (dx, dy) in [
+            (1, 0),
+            (-1, 0),
+            (0, 1),
+            (0, -1),
+            (1, 1),
+            (1, -1),
+            (-1, 1),
+            (-1, -1),
+        ] {
+            let (nx, ny) = (x + dx, y + dy);
+            if nx < 0 || ny < 0 || nx >= na || ny >= nb || seen[index(nx, ny)] {
+                continue;
+            }
+            seen[index(nx, ny)] = true;
+            let ((a0, a1), (b0, b1)) = (span(a_lo, a_hi, nx), span(b_lo, b_hi, ny));
+            let centre = ((a0 + a1) as f64 / 2.0, (b0 + b1) as f64 / 2.0);
+            if clearance(centre.0, centre.1) >= floor_mm {
+                todo.push((key(nx, ny), (nx, ny)));
+            }
+        }
+    }
+    false
+}
+
 /// A search's working arrays, kept between searches: a fresh 1-degree
 /// grid is 1.5 MB, and allocating (and faulting in) that for every one of
 /// thousands of searches took a sixth of the planning time.
@@ -307,6 +423,9 @@ impl Scratch {
 }
 
 std::thread_local! {
+    /// Whether the coarse pre-check runs (off only in a test comparing
+    /// the searches with and without it).
+    static COARSE: std::cell::Cell<bool> = const { std::cell::Cell::new(true) };
     static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::default();
 }
 
@@ -359,7 +478,44 @@ mod tests {
     use wasm_bindgen_test::wasm_bindgen_test as test;
 
     use super::*;
+    use crate::assignment::{AssignmentOptions, assign};
     use crate::{Scenario, ScenarioSpec};
+
+    /// The coarse pre-check only skips searches that fail: with and
+    /// without it every search gives the same answer, on crowded
+    /// configurations (every robot at its target but one, going there or
+    /// retracting) where many fail.
+    #[test]
+    fn the_coarse_check_never_loses_a_path() {
+        let plane = FocalPlane::bench19();
+        let margin = 0.1;
+        let (mut searches, mut failed) = (0, 0);
+        for seed in 0..6 {
+            let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
+            let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
+            let targets = a.final_configuration().angles;
+            for i in 0..plane.len() {
+                let mut world = targets.clone();
+                world[i] = s.start.angles[i];
+                for (angles, goal) in [
+                    (&world, Goal::Exact(targets[i])),
+                    (&targets, Goal::Retracted),
+                ] {
+                    let with = search_uncached(&plane, i, angles, goal, margin, None);
+                    COARSE.set(false);
+                    let without = search_uncached(&plane, i, angles, goal, margin, None);
+                    COARSE.set(true);
+                    assert_eq!(with, without, "seed {seed} robot {i}");
+                    searches += 1;
+                    failed += usize::from(with.is_none());
+                }
+            }
+        }
+        assert!(
+            failed > 5 && failed < searches,
+            "{failed} of {searches} failed"
+        );
+    }
 
     /// Leaving a neighbour out only frees space: whenever a robot can
     /// retract with the neighbour standing somewhere, it can without it.
