@@ -374,4 +374,4 @@ fn same_seed_same_plan_everywhere() {
     assert_eq!(plan_digest(&p), EXPECTED_HEX7_SEED_8);
 }
 
-const EXPECTED_HEX7_SEED_8: u64 = 0x4fda_048d_8ab2_eb6f;
+const EXPECTED_HEX7_SEED_8: u64 = 0xf08c_0f81_6619_cf2b;

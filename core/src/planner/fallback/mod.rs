@@ -216,14 +216,7 @@ fn straight_waves(
             .copied()
             .filter(|&i| now[i] != targets[i])
             .collect();
-        let moves = wave(
-            plane,
-            &now,
-            &todo,
-            |i| Goal::Exact(targets[i]),
-            None,
-            margin_mm,
-        );
+        let moves = wave(plane, &now, &todo, |i| Goal::Exact(targets[i]), margin_mm);
         if moves.is_empty() {
             break;
         }
@@ -332,16 +325,13 @@ fn attempt(
     cluster: &[usize],
     margin_mm: f64,
 ) -> Option<Vec<Wave>> {
+    let mut out = angles.to_vec();
+    let fold = retract_retrying(plane, &mut out, cluster, margin_mm)?;
     let mut back = angles.to_vec();
     for &i in cluster {
         back[i] = targets[i];
     }
-    let unfold = retract_retrying(plane, &mut back, cluster, None, margin_mm)?;
-    // Folding, each robot turns its first arm on the way to where the
-    // retraction from the targets ends, where it can: the turn overlaps
-    // the fold instead of following it.
-    let mut out = angles.to_vec();
-    let fold = retract_retrying(plane, &mut out, cluster, Some(&back), margin_mm)?;
+    let unfold = retract_retrying(plane, &mut back, cluster, margin_mm)?;
     // Between the two retracted states only alpha turns.
     let mut turn = Vec::new();
     loop {
@@ -353,14 +343,7 @@ fn attempt(
         if todo.is_empty() {
             break;
         }
-        let moves = wave(
-            plane,
-            &out,
-            &todo,
-            |i| Goal::Exact(back[i]),
-            None,
-            margin_mm,
-        );
+        let moves = wave(plane, &out, &todo, |i| Goal::Exact(back[i]), margin_mm);
         if moves.is_empty() {
             return None;
         }
@@ -388,14 +371,13 @@ fn retract_retrying(
     plane: &FocalPlane,
     angles: &mut [JointAngles],
     cluster: &[usize],
-    towards: Option<&[JointAngles]>,
     margin_mm: f64,
 ) -> Option<Vec<Wave>> {
     let mut order = cluster.to_vec();
     let mut rng = ChaCha8Rng::seed_from_u64(0x5eed);
     for _ in 0..RETRACT_ORDERS {
         let mut trial = angles.to_vec();
-        if let Some(waves) = retract(plane, &mut trial, &order, towards, margin_mm) {
+        if let Some(waves) = retract(plane, &mut trial, &order, margin_mm) {
             angles.copy_from_slice(&trial);
             return Some(waves);
         }
@@ -411,7 +393,6 @@ fn retract(
     plane: &FocalPlane,
     angles: &mut [JointAngles],
     cluster: &[usize],
-    towards: Option<&[JointAngles]>,
     margin_mm: f64,
 ) -> Option<Vec<Wave>> {
     let mut waves = Vec::new();
@@ -448,24 +429,7 @@ fn retract(
                 })
             })
             .collect();
-        let mut moves = match towards {
-            Some(to) => wave(
-                plane,
-                angles,
-                &free_disc,
-                |i| Goal::Exact(JointAngles::new(to[i].alpha, 180.0)),
-                Some(Goal::Retracted),
-                margin_mm,
-            ),
-            None => wave(
-                plane,
-                angles,
-                &free_disc,
-                |_| Goal::Retracted,
-                None,
-                margin_mm,
-            ),
-        };
+        let mut moves = wave(plane, angles, &free_disc, |_| Goal::Retracted, margin_mm);
         // Nobody free to go: one robot folds across an arm that reaches
         // into its disc, provided that arm can still retract afterwards.
         if moves.is_empty() {
@@ -474,7 +438,7 @@ fn retract(
                 .collect();
         }
         if moves.is_empty() {
-            moves = wave(plane, angles, &todo, |_| Goal::Retracted, None, margin_mm);
+            moves = wave(plane, angles, &todo, |_| Goal::Retracted, margin_mm);
         }
         if moves.is_empty() {
             moves = make_way(
@@ -632,15 +596,12 @@ fn wave(
     angles: &[JointAngles],
     candidates: &[usize],
     goal: impl Fn(usize) -> Goal,
-    or: Option<Goal>,
     margin_mm: f64,
 ) -> Vec<(usize, Vec<JointAngles>)> {
     let mut moves: Vec<(usize, Vec<JointAngles>)> = Vec::new();
     let mut sweeps: Vec<Sweep> = Vec::new();
     for &i in candidates {
-        let found = search(plane, i, angles, goal(i), margin_mm)
-            .or_else(|| or.and_then(|g| search(plane, i, angles, g, margin_mm)));
-        let Some(path) = found else {
+        let Some(path) = search(plane, i, angles, goal(i), margin_mm) else {
             continue;
         };
         // Neighbours move in the same wave only when their sweeps keep
