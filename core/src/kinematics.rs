@@ -76,7 +76,7 @@ pub struct Pose {
     pub segment: Segment,
 }
 
-fn unit(deg: f64) -> DVec2 {
+pub(crate) fn unit(deg: f64) -> DVec2 {
     // libm rather than the platform's: the same bits natively and in Wasm,
     // so that a seed gives the same plan everywhere.
     let r = deg.to_radians();
@@ -91,19 +91,29 @@ impl RobotGeometry {
     /// The pose of a robot with its base at `base` (mm) and joints at `angles`.
     #[inline]
     pub fn pose(&self, base: DVec2, angles: JointAngles) -> Pose {
-        let elbow = base + self.alpha_len_mm * unit(angles.alpha);
+        let first = unit(angles.alpha);
+        let elbow = base + self.alpha_len_mm * first;
         let along = unit(angles.alpha + angles.beta);
         let across = perp(along);
         let fibre = elbow + self.fibre_mm.x * along + self.fibre_mm.y * across;
-        let segment = Segment::new(
-            elbow + self.collision_start_mm * along,
-            elbow + self.collision_end_mm * along,
-        );
+        let segment = self.segment_of(base, first, along);
         Pose {
             elbow,
             fibre,
             segment,
         }
+    }
+
+    /// The collision segment of a robot with its base at `base` (mm), from
+    /// the unit vectors of its first arm (`alpha`) and of its second arm
+    /// (`alpha + beta`): for callers that have them at hand.
+    #[inline]
+    pub(crate) fn segment_of(&self, base: DVec2, first: DVec2, second: DVec2) -> Segment {
+        let elbow = base + self.alpha_len_mm * first;
+        Segment::new(
+            elbow + self.collision_start_mm * second,
+            elbow + self.collision_end_mm * second,
+        )
     }
 
     /// The fibre position (mm) of a robot with its base at `base`.

@@ -9,7 +9,13 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
+use std::cell::RefCell;
+
+use glam::DVec2;
+
+use crate::collision::Capsule;
 use crate::focal_plane::FocalPlane;
+use crate::kinematics::unit;
 use crate::robot::JointAngles;
 
 /// The joint-space grid step (degrees): an arm point moves at most 0.39 mm
@@ -154,8 +160,38 @@ fn search_uncached(
         .iter()
         .map(|&f| plane.fiducials[f].circle)
         .collect();
-    let clearance = |a: JointAngles| {
-        let c = plane.capsule(i, a);
+    // The unit vectors of the first arm and of the second (alpha + beta)
+    // by half-cell offset from the start (cells and block centres), each
+    // computed once: most cells are evaluated once anyway, but their
+    // sines and cosines were a seventh of the planning time.
+    let first_units = RefCell::new(vec![DVec2::NAN; 2 * wa + 1]);
+    let second_units = RefCell::new(vec![DVec2::NAN; 2 * (wa + wb) + 1]);
+    let unit_at = |table: &RefCell<Vec<DVec2>>, k: usize, deg: f64| {
+        let mut t = table.borrow_mut();
+        if t[k].x.is_nan() {
+            t[k] = unit(deg);
+        }
+        t[k]
+    };
+    let base = plane.robots[i].base;
+    // The capsule at offsets (ka, kb) from the start, whole or half cells.
+    let capsule_at = |ka: f64, kb: f64| Capsule {
+        segment: g.segment_of(
+            base,
+            unit_at(
+                &first_units,
+                (2.0 * (ka - a_lo as f64)) as usize,
+                from.alpha + ka * GRID_DEG,
+            ),
+            unit_at(
+                &second_units,
+                (2.0 * (ka + kb - (a_lo + b_lo) as f64)) as usize,
+                from.alpha + from.beta + (ka + kb) * GRID_DEG,
+            ),
+        ),
+        radius_mm: g.collision_buffer_mm,
+    };
+    let clearance_of = |c: Capsule| {
         let (mid, half) = bounds(c.segment);
         let reach = half + c.radius_mm + cap;
         let robots = others
@@ -168,6 +204,8 @@ fn search_uncached(
             .map(|f| c.clearance_to_circle(f));
         robots.chain(posts).fold(cap, f64::min)
     };
+    let clearance = |a: JointAngles| clearance_of(plane.capsule(i, a));
+    let cell_clearance = |ka: i64, kb: i64| clearance_of(capsule_at(ka as f64, kb as f64));
     // Between two cells an arm point moves up to 0.65 mm: near contact the
     // step is checked at its quarter points too.
     let edge_free = |a: JointAngles, b: JointAngles, ca: f64, cb: f64| {
@@ -213,12 +251,7 @@ fn search_uncached(
         && !coarse_reachable(
             (a_lo, a_hi),
             (b_lo, b_hi),
-            |ka, kb| {
-                clearance(JointAngles::new(
-                    from.alpha + ka * GRID_DEG,
-                    from.beta + kb * GRID_DEG,
-                ))
-            },
+            |ka, kb| clearance_of(capsule_at(ka, kb)),
             |ka, kb| match goal {
                 Goal::Exact(t) => {
                     (t.alpha - (from.alpha + ka as f64 * GRID_DEG)).abs() <= GRID_DEG + 1e-9
@@ -288,7 +321,7 @@ fn search_uncached(
                 let nc = (na + nb * wa as i64) as usize;
                 let there = cell_angles(nc);
                 if state[nc].is_nan() {
-                    state[nc] = clearance(there);
+                    state[nc] = cell_clearance(na + a_lo, nb + b_lo);
                 }
                 if state[nc] < margin_mm || !edge_free(here, there, state[c], state[nc]) {
                     continue;
