@@ -280,9 +280,11 @@ fn search_uncached(
             cost,
             parent,
             open,
+            touched,
         } = scratch;
         cost[start] = 0.0;
         state[start] = clearance(from);
+        touched.push(start);
         open.push((Reverse(Key::new(heuristic(from), 0.0)), start));
         let step_a = GRID_DEG / va;
         let step_b = GRID_DEG / vb;
@@ -322,6 +324,7 @@ fn search_uncached(
                 let there = cell_angles(nc);
                 if state[nc].is_nan() {
                     state[nc] = cell_clearance(na + a_lo, nb + b_lo);
+                    touched.push(nc);
                 }
                 if state[nc] < margin_mm || !edge_free(here, there, state[c], state[nc]) {
                     continue;
@@ -441,16 +444,26 @@ struct Scratch {
     /// Per cell: where the best path came from.
     parent: Vec<usize>,
     open: BinaryHeap<(Reverse<Key>, usize)>,
+    /// The cells evaluated (the only ones whose entries are set).
+    touched: Vec<usize>,
 }
 
 impl Scratch {
+    /// Ready for a grid of `n` cells: every cell unevaluated. Only the
+    /// cells the last search evaluated are cleared (a search mostly
+    /// touches a small part of the grid, and clearing all of it was a
+    /// twentieth of the planning time).
     fn reset(&mut self, n: usize) {
-        for (v, x) in [(&mut self.state, f64::NAN), (&mut self.cost, f64::INFINITY)] {
-            v.clear();
-            v.resize(n, x);
+        for c in self.touched.drain(..) {
+            self.state[c] = f64::NAN;
+            self.cost[c] = f64::INFINITY;
+            self.parent[c] = usize::MAX;
         }
-        self.parent.clear();
-        self.parent.resize(n, usize::MAX);
+        if self.state.len() < n {
+            self.state.resize(n, f64::NAN);
+            self.cost.resize(n, f64::INFINITY);
+            self.parent.resize(n, usize::MAX);
+        }
         self.open.clear();
     }
 }
