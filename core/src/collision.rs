@@ -81,10 +81,24 @@ pub fn segment_distance(s: Segment, t: Segment) -> f64 {
     if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
         return 0.0;
     }
-    point_segment_distance(s.a, t)
-        .min(point_segment_distance(s.b, t))
-        .min(point_segment_distance(t.a, s))
-        .min(point_segment_distance(t.b, s))
+    // The same arithmetic as four `point_segment_distance` calls, with each
+    // segment's direction computed once and one square root for the least
+    // (a square root is monotone and correctly rounded: the same bits).
+    let squared = |p: DVec2, q: Segment, ab: DVec2, len2: f64| {
+        let t = if len2 > 0.0 {
+            ((p - q.a).dot(ab) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (p - (q.a + t * ab)).length_squared()
+    };
+    let (sd, td) = (s.b - s.a, t.b - t.a);
+    let (sl, tl) = (sd.length_squared(), td.length_squared());
+    squared(s.a, t, td, tl)
+        .min(squared(s.b, t, td, tl))
+        .min(squared(t.a, s, sd, sl))
+        .min(squared(t.b, s, sd, sl))
+        .sqrt()
 }
 
 /// A capsule: every point within `radius_mm` of a segment.
