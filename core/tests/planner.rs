@@ -196,7 +196,7 @@ fn without_the_fallback_the_field_alone_is_reported() {
 }
 
 #[test]
-fn when_every_robot_would_refold_the_fallback_starts_from_the_start() {
+fn when_the_fallback_would_refold_most_robots_it_starts_from_the_start() {
     // Bench seed 1: the field leaves robots short all over the bench, so
     // the fallback's clusters hold every robot. Planned from the start
     // configuration, no robot owes its arrival to the field, and the

@@ -71,11 +71,11 @@ pub struct CapfParams {
     /// what the paper's method does by itself.
     pub fallback: bool,
     /// When the robots the field leaves short and every robot that can
-    /// touch them are all the working robots, whether the fallback starts
-    /// from the start configuration (the field's motion dropped: the
-    /// fallback would fold it all away again) rather than from where the
-    /// field stopped. Either way the other is tried if the first leaves a
-    /// robot short.
+    /// touch them are at least half of the working robots (and fit in one
+    /// fallback cluster), whether the fallback starts from the start
+    /// configuration (the field's motion dropped: the fallback would fold
+    /// most of it away again) rather than from where the field stopped.
+    /// Either way the other is tried if the first leaves a robot short.
     pub fallback_from_start: bool,
 }
 
@@ -419,12 +419,10 @@ type Finished = (Vec<RobotTrajectory>, Vec<RobotOutcome>, f64, usize);
 
 /// Brings in what the field left short, by one of two strategies: the
 /// fallback from where the field stopped, or the fallback alone from the
-/// start configuration (the field's motion dropped). When every robot
-/// would be in a fallback cluster (the robots short and every robot that
-/// can touch them), the field's motion would all be folded away again, so
-/// the start is tried first: on 100 bench scenarios it coordinated faster
-/// in every one (`docs/algorithm.md`). The other strategy is tried when
-/// the first leaves a robot short.
+/// start configuration (the field's motion dropped). When the fallback
+/// would fold most of the robots anyway ([`fallback::from_start_pays`]),
+/// the start is tried first: the field's time is saved. The other strategy
+/// is tried when the first leaves a robot short.
 fn fall_back(
     plane: &FocalPlane,
     start: &Configuration,
@@ -461,7 +459,7 @@ fn fall_back(
         finish(plane, fresh, waiting, 0.0, targets, params)
     };
     let complete = |f: &Finished| f.1.iter().all(|o| o.arrived);
-    if params.fallback_from_start && fallback::clusters_cover_all(plane, &short) {
+    if params.fallback_from_start && fallback::from_start_pays(plane, &short) {
         let first = from_start(&field.1);
         if complete(&first) {
             return first;

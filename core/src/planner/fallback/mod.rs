@@ -267,13 +267,22 @@ fn schedule(
     }
 }
 
-/// Whether the robots marked `short` and every robot that can touch one of
-/// them are all the working robots: the clusters the fallback would fold.
-pub(crate) fn clusters_cover_all(plane: &FocalPlane, short: &[bool]) -> bool {
-    ring(plane, short)
+/// Whether the fallback should start from the start configuration rather
+/// than from where the field left the robots `short`: when the clusters it
+/// would fold (the robots short and every robot that can touch one) hold
+/// at least half of the working robots, and all of these fit in one
+/// cluster. Then the field's motion is mostly folded away again, and
+/// dropping it saves its time (`docs/algorithm.md`: 100 bench scenarios,
+/// mean coordination 45.2 s with this rule, 47.7 s when the clusters must
+/// hold every robot, 78.8 s never).
+pub(crate) fn from_start_pays(plane: &FocalPlane, short: &[bool]) -> bool {
+    let working = plane.robots.iter().filter(|r| r.enabled).count();
+    let folded = ring(plane, short)
         .iter()
         .zip(&plane.robots)
-        .all(|(&m, r)| m || !r.enabled)
+        .filter(|(m, r)| **m && r.enabled)
+        .count();
+    working <= MAX_CLUSTER && 2 * folded >= working
 }
 
 /// The robots marked and every robot that can touch one of them.
