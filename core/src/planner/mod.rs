@@ -471,7 +471,7 @@ fn fall_back(
     let outcomes = field.1.clone();
     let (p, o, e, _) = field;
     let first = finish(plane, p, o, e, targets, params);
-    if complete(&first) {
+    if complete(&first) || !fallback::fits_one_cluster(plane) {
         return first;
     }
     let second = from_start(&outcomes);
@@ -491,12 +491,10 @@ fn finish(
     if outcomes.iter().all(|o| o.arrived) {
         return (paths, outcomes, end_s, 0);
     }
-    end_s = end_s.max(
-        Trajectory {
-            robots: paths.clone(),
-        }
-        .duration_s(),
-    );
+    end_s = paths
+        .iter()
+        .map(|p| p.alpha.end_s().max(p.beta.end_s()))
+        .fold(end_s, f64::max);
     let mut angles: Vec<JointAngles> = paths.iter().map(|p| p.at(f64::INFINITY)).collect();
     let mut arrival: Vec<Option<f64>> = outcomes
         .iter()

@@ -282,7 +282,14 @@ pub(crate) fn from_start_pays(plane: &FocalPlane, short: &[bool]) -> bool {
         .zip(&plane.robots)
         .filter(|(m, r)| **m && r.enabled)
         .count();
-    working <= MAX_CLUSTER && 2 * folded >= working
+    fits_one_cluster(plane) && 2 * folded >= working
+}
+
+/// Whether all the working robots fit in one cluster: from the start
+/// configuration every robot is short, so the fallback from there can only
+/// fold them as one cluster.
+pub(crate) fn fits_one_cluster(plane: &FocalPlane) -> bool {
+    plane.robots.iter().filter(|r| r.enabled).count() <= MAX_CLUSTER
 }
 
 /// The robots marked and every robot that can touch one of them.
