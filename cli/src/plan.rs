@@ -143,6 +143,7 @@ pub fn run(args: &Args) -> Result<ExitCode, String> {
             "modification_rounds": o.modification_rounds,
             "condition_complete": o.condition_complete,
             "fallback_waves": o.fallback_waves,
+            "fallback_from_start": o.fallback_from_start,
             "assignment_ms": assignment_ms,
             "planning_ms": planning_ms,
             "source": source,
@@ -166,14 +167,26 @@ pub fn run(args: &Args) -> Result<ExitCode, String> {
             },
             o.modification_rounds
         );
-        println!(
-            "{}: {} of {} robots arrived ({} by the field alone, {} fallback waves)",
-            if o.complete { "COMPLETE" } else { "INCOMPLETE" },
-            o.arrived,
-            plane.len(),
-            by_field,
-            o.fallback_waves
-        );
+        if o.fallback_from_start {
+            println!(
+                "{}: {} of {} robots arrived ({} fallback waves from the start \
+                 configuration; the field alone brought {} in, its motion dropped)",
+                if o.complete { "COMPLETE" } else { "INCOMPLETE" },
+                o.arrived,
+                plane.len(),
+                o.fallback_waves,
+                by_field
+            );
+        } else {
+            println!(
+                "{}: {} of {} robots arrived ({} by the field alone, {} fallback waves)",
+                if o.complete { "COMPLETE" } else { "INCOMPLETE" },
+                o.arrived,
+                plane.len(),
+                by_field,
+                o.fallback_waves
+            );
+        }
         // A few lines say what is wrong; `--json` lists every robot.
         const LISTED: usize = 20;
         for r in o.robots.iter().filter(|r| !r.arrived).take(LISTED) {

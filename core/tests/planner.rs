@@ -199,9 +199,9 @@ fn without_the_fallback_the_field_alone_is_reported() {
 fn when_the_fallback_would_refold_most_robots_it_starts_from_the_start() {
     // Bench seed 1: the field leaves robots short all over the bench, so
     // the fallback's clusters hold every robot. Planned from the start
-    // configuration, no robot owes its arrival to the field, and the
-    // coordination is shorter than folding everything away again from
-    // where the field stopped.
+    // configuration (the field's motion dropped), the coordination is
+    // shorter than folding everything away again from where the field
+    // stopped.
     let plane = FocalPlane::bench19();
     let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, 1)).unwrap();
     let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
@@ -230,8 +230,13 @@ fn when_the_fallback_would_refold_most_robots_it_starts_from_the_start() {
         assert!(p.outcome.complete, "{:?}", p.verification.violations);
         assert!(p.outcome.fallback_waves > 0);
     }
-    assert!(restart.outcome.robots.iter().all(|r| !r.by_field));
+    assert!(restart.outcome.fallback_from_start);
+    assert!(!resumed.outcome.fallback_from_start);
+    // Both say what the field alone did.
     assert!(resumed.outcome.robots.iter().any(|r| r.by_field));
+    for (a, b) in restart.outcome.robots.iter().zip(&resumed.outcome.robots) {
+        assert_eq!(a.by_field, b.by_field, "robot {}", a.robot);
+    }
     assert!(
         restart.outcome.coordination_time_s < resumed.outcome.coordination_time_s,
         "from the start {} s, from the field {} s",

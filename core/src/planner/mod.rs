@@ -210,7 +210,9 @@ pub struct RobotOutcome {
     pub oscillations: usize,
     /// Joint travel, both joints (deg).
     pub path_deg: f64,
-    /// Whether the field alone brought it in (before any fallback).
+    /// Whether the field alone brought it in (before any fallback; also
+    /// when the fallback then planned from the start and dropped the
+    /// field's motion, see [`Outcome::fallback_from_start`]).
     pub by_field: bool,
     /// Why it did not arrive, when it did not.
     pub reason: Option<String>,
@@ -243,6 +245,11 @@ pub struct Outcome {
     /// Waves of the fallback that finished the coordination (0: the field
     /// alone brought every robot in).
     pub fallback_waves: usize,
+    /// Whether the fallback planned from the start configuration, the
+    /// field's motion dropped (`CapfParams::fallback_from_start`), rather
+    /// than from where the field stopped.
+    #[serde(default)]
+    pub fallback_from_start: bool,
     /// Per robot.
     pub robots: Vec<RobotOutcome>,
 }
@@ -335,8 +342,20 @@ pub fn plan(
             (paths, outcomes, offset + go.end_s)
         }
     };
-    let field = (paths, outcomes, end_s, 0);
-    let (paths, mut outcomes, end_s, fallback_waves) = if params.fallback {
+    let field = Finished {
+        paths,
+        outcomes,
+        end_s,
+        waves: 0,
+        from_start: false,
+    };
+    let Finished {
+        paths,
+        mut outcomes,
+        end_s,
+        waves: fallback_waves,
+        from_start: fallback_from_start,
+    } = if params.fallback {
         fall_back(plane, start, field, &targets, params)
     } else {
         field
@@ -405,6 +424,7 @@ pub fn plan(
         modification_rounds: seeking.max_rounds(),
         condition_complete: seeking.complete(),
         fallback_waves,
+        fallback_from_start,
         robots: outcomes,
     };
     Ok(Plan {
@@ -414,8 +434,17 @@ pub fn plan(
     })
 }
 
-/// Paths, outcomes, end time (s) and fallback waves of a coordination.
-type Finished = (Vec<RobotTrajectory>, Vec<RobotOutcome>, f64, usize);
+/// A coordination, with or without the fallback.
+struct Finished {
+    paths: Vec<RobotTrajectory>,
+    outcomes: Vec<RobotOutcome>,
+    /// When it ends (s).
+    end_s: f64,
+    /// Fallback waves.
+    waves: usize,
+    /// Whether the fallback started from the start configuration.
+    from_start: bool,
+}
 
 /// Brings in what the field left short, by one of two strategies: the
 /// fallback from where the field stopped, or the fallback alone from the
@@ -430,10 +459,10 @@ fn fall_back(
     targets: &[JointAngles],
     params: &CapfParams,
 ) -> Finished {
-    if field.1.iter().all(|o| o.arrived) {
+    if field.outcomes.iter().all(|o| o.arrived) {
         return field;
     }
-    let short: Vec<bool> = field.1.iter().map(|o| !o.arrived).collect();
+    let short: Vec<bool> = field.outcomes.iter().map(|o| !o.arrived).collect();
     let from_start = |outcomes: &[RobotOutcome]| {
         let fresh: Vec<RobotTrajectory> = plane
             .robots
@@ -451,35 +480,64 @@ fn fall_back(
             .map(|(i, o)| RobotOutcome {
                 arrived: !plane.robots[i].enabled || start.angles[i] == targets[i],
                 arrival_s: 0.0,
-                by_field: false,
                 reason: None,
+                // `by_field` stays what the field did: the prediction's
+                // measure, though its motion is dropped.
                 ..o.clone()
             })
             .collect();
-        finish(plane, fresh, waiting, 0.0, targets, params)
+        Finished {
+            from_start: true,
+            ..finish(plane, fresh, waiting, 0.0, targets, params)
+        }
     };
-    let complete = |f: &Finished| f.1.iter().all(|o| o.arrived);
+    let complete = |f: &Finished| f.outcomes.iter().all(|o| o.arrived);
+    // Of two incomplete ones, the one that brings more robots in.
+    let better = |a: Finished, b: Finished| {
+        let arrived = |f: &Finished| f.outcomes.iter().filter(|o| o.arrived).count();
+        if arrived(&b) > arrived(&a) { b } else { a }
+    };
     if params.fallback_from_start && fallback::from_start_pays(plane, &short) {
-        let first = from_start(&field.1);
+        let first = from_start(&field.outcomes);
         if complete(&first) {
             return first;
         }
-        let (p, o, e, _) = field;
-        let second = finish(plane, p, o, e, targets, params);
-        return if complete(&second) { second } else { first };
+        let second = finish(
+            plane,
+            field.paths,
+            field.outcomes,
+            field.end_s,
+            targets,
+            params,
+        );
+        return if complete(&second) {
+            second
+        } else {
+            better(first, second)
+        };
     }
-    let outcomes = field.1.clone();
-    let (p, o, e, _) = field;
-    let first = finish(plane, p, o, e, targets, params);
+    let outcomes = field.outcomes.clone();
+    let first = finish(
+        plane,
+        field.paths,
+        field.outcomes,
+        field.end_s,
+        targets,
+        params,
+    );
     if complete(&first) || !fallback::fits_one_cluster(plane) {
         return first;
     }
     let second = from_start(&outcomes);
-    if complete(&second) { second } else { first }
+    if complete(&second) {
+        second
+    } else {
+        better(first, second)
+    }
 }
 
 /// Runs the fallback on what the field left short, if anything: the paths,
-/// outcomes, end time (s) and fallback waves.
+/// outcomes, end time (s) and fallback waves, from where the field stopped.
 fn finish(
     plane: &FocalPlane,
     mut paths: Vec<RobotTrajectory>,
@@ -489,7 +547,13 @@ fn finish(
     params: &CapfParams,
 ) -> Finished {
     if outcomes.iter().all(|o| o.arrived) {
-        return (paths, outcomes, end_s, 0);
+        return Finished {
+            paths,
+            outcomes,
+            end_s,
+            waves: 0,
+            from_start: false,
+        };
     }
     end_s = paths
         .iter()
@@ -526,7 +590,13 @@ fn finish(
         outcomes[i].arrived = false;
         outcomes[i].reason = Some(reason);
     }
-    (paths, outcomes, end_s, report.waves)
+    Finished {
+        paths,
+        outcomes,
+        end_s,
+        waves: report.waves,
+        from_start: false,
+    }
 }
 
 /// `b` after `a`, its times shifted by `offset` (s).
