@@ -105,8 +105,13 @@ pub fn review(
     }
     if document.plan.outcome.fallback_waves > 0 {
         warnings.push(format!(
-            "the planner needed its fallback ({} waves) beyond the potential field",
-            document.plan.outcome.fallback_waves
+            "the planner needed its fallback ({} waves{}) beyond the potential field",
+            document.plan.outcome.fallback_waves,
+            if document.plan.outcome.fallback_from_start {
+                ", planned from the start configuration"
+            } else {
+                ""
+            }
         ));
     }
     let review = PlanReview {
