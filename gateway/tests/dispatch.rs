@@ -98,6 +98,18 @@ async fn a_verified_bench_plan_ends_with_every_robot_on_target() {
 
 #[tokio::test]
 async fn every_injected_fault_stops_and_locks_the_bench() {
+    let (plan, _) = scenario_plan(5);
+    // The collision is injected half way through robot 12's own motion,
+    // so that it happens while the robot moves whatever the plan's timing.
+    let doc = PlanDocument::from_json(&plan).unwrap();
+    let twelve = doc
+        .plan
+        .trajectory
+        .robots
+        .iter()
+        .find(|r| r.robot == 12)
+        .expect("robot 12 moves");
+    let collide_at_s = 0.5 * twelve.alpha.end_s().max(twelve.beta.end_s());
     let cases: Vec<(Faults, &str)> = vec![
         (
             Faults {
@@ -120,7 +132,7 @@ async fn every_injected_fault_stops_and_locks_the_bench() {
             Faults {
                 collision: Some(InjectedCollision {
                     robot: 12,
-                    at_s: 20.0,
+                    at_s: collide_at_s,
                 }),
                 ..Faults::default()
             },
@@ -138,7 +150,6 @@ async fn every_injected_fault_stops_and_locks_the_bench() {
             "robot 5 did not answer",
         ),
     ];
-    let (plan, _) = scenario_plan(5);
     for (faults, want) in cases {
         let gw = start_with(|c| {
             c.sim_speed = 40.0;

@@ -457,14 +457,28 @@ fn retract(
             moves = wave(plane, angles, &todo, |_| Goal::Retracted, margin_mm);
         }
         if moves.is_empty() {
-            moves = make_way(
+            moves = match make_way(
                 plane,
                 angles,
                 &todo,
                 &in_cluster,
                 margin_mm,
                 MAKE_WAY_SEARCHES,
-            )?;
+            ) {
+                Some(aside) => aside,
+                // No neighbour can step aside either (two arms barring
+                // each other's retraction, bench-like pairs on a 500-robot
+                // plane): those that can retract part way do, each beta a
+                // grid step or more nearer 180 degrees, which may free the
+                // other.
+                None => {
+                    let part = wave(plane, angles, &todo, |_| Goal::Partly, margin_mm);
+                    if part.is_empty() {
+                        return None;
+                    }
+                    part
+                }
+            };
         }
         for (i, cells) in &moves {
             angles[*i] = *cells.last().expect("a path has its end");

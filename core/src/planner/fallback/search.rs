@@ -32,6 +32,10 @@ pub(super) enum Goal {
     Exact(JointAngles),
     /// Any angles with beta 180 degrees.
     Retracted,
+    /// Retracted if it can be, otherwise as far towards it as the robot
+    /// can go: the reachable cell with beta nearest 180 degrees, a grid
+    /// step or more nearer than the start's (`None` if there is none).
+    Partly,
 }
 
 /// [`search_uncached`], remembered: a search is a pure function of the
@@ -77,6 +81,7 @@ fn remembered(
     let (tag, ga, gb) = match goal {
         Goal::Exact(t) => (0u8, t.alpha.to_bits(), t.beta.to_bits()),
         Goal::Retracted => (1, 0, 0),
+        Goal::Partly => (2, 0, 0),
     };
     let key = (i, tag, ga, gb, margin_mm.to_bits(), absent);
     let snapshot: Vec<u64> = std::iter::once(i)
@@ -223,13 +228,13 @@ fn search_uncached(
     let (va, vb) = (g.alpha_speed_dps, g.beta_speed_dps);
     let heuristic = |a: JointAngles| match goal {
         Goal::Exact(t) => ((t.alpha - a.alpha).abs() / va).max((t.beta - a.beta).abs() / vb),
-        Goal::Retracted => (a.beta - 180.0).abs() / vb,
+        Goal::Retracted | Goal::Partly => (a.beta - 180.0).abs() / vb,
     };
     // The goal is reached from a cell within a grid step of it.
     let finish = |a: JointAngles, ca: f64| -> Option<JointAngles> {
         let end = match goal {
             Goal::Exact(t) => t,
-            Goal::Retracted => JointAngles::new(a.alpha, 180.0),
+            Goal::Retracted | Goal::Partly => JointAngles::new(a.alpha, 180.0),
         };
         let near = (end.alpha - a.alpha).abs() <= GRID_DEG + 1e-9
             && (end.beta - a.beta).abs() <= GRID_DEG + 1e-9;
@@ -248,6 +253,7 @@ fn search_uncached(
         return None;
     }
     if COARSE.get()
+        && !matches!(goal, Goal::Partly)
         && !coarse_reachable(
             (a_lo, a_hi),
             (b_lo, b_hi),
@@ -257,7 +263,7 @@ fn search_uncached(
                     (t.alpha - (from.alpha + ka as f64 * GRID_DEG)).abs() <= GRID_DEG + 1e-9
                         && (t.beta - (from.beta + kb as f64 * GRID_DEG)).abs() <= GRID_DEG + 1e-9
                 }
-                Goal::Retracted => {
+                Goal::Retracted | Goal::Partly => {
                     (180.0 - (from.beta + kb as f64 * GRID_DEG)).abs() <= GRID_DEG + 1e-9
                 }
             },
@@ -288,6 +294,21 @@ fn search_uncached(
         open.push((Reverse(Key::new(heuristic(from), 0.0)), start));
         let step_a = GRID_DEG / va;
         let step_b = GRID_DEG / vb;
+        // The path to cell `c`, then `end` if given.
+        let path_to = |parent: &[usize], c: usize, end: Option<JointAngles>| {
+            let mut path: Vec<JointAngles> = end.into_iter().collect();
+            let mut k = c;
+            while k != usize::MAX {
+                path.push(cell_angles(k));
+                k = parent[k];
+            }
+            path.reverse();
+            path.dedup();
+            path
+        };
+        // For `Goal::Partly`: the expanded cell with beta nearest 180 (its
+        // distance from 180 in degrees).
+        let mut nearest = ((from.beta - 180.0).abs(), start);
         while let Some((Reverse(key), c)) = open.pop() {
             let f = key.f;
             let here = cell_angles(c);
@@ -295,15 +316,10 @@ fn search_uncached(
                 continue;
             }
             if let Some(end) = finish(here, state[c]) {
-                let mut path = vec![end];
-                let mut k = c;
-                while k != usize::MAX {
-                    path.push(cell_angles(k));
-                    k = parent[k];
-                }
-                path.reverse();
-                path.dedup();
-                return Some(path);
+                return Some(path_to(parent, c, Some(end)));
+            }
+            if (here.beta - 180.0).abs() < nearest.0 {
+                nearest = ((here.beta - 180.0).abs(), c);
             }
             let (ca, cb) = ((c % wa) as i64, (c / wa) as i64);
             for (da, db) in [
@@ -342,7 +358,8 @@ fn search_uncached(
                 }
             }
         }
-        None
+        let closer = (from.beta - 180.0).abs() - nearest.0 >= GRID_DEG - 1e-9;
+        (matches!(goal, Goal::Partly) && closer).then(|| path_to(parent, nearest.1, None))
     })
 }
 
@@ -561,6 +578,45 @@ mod tests {
             failed > 5 && failed < searches,
             "{failed} of {searches} failed"
         );
+    }
+
+    /// A partial retraction is the retraction where there is one, and
+    /// otherwise ends with beta a grid step or more nearer 180 degrees
+    /// than it started, every cell keeping the margin.
+    #[test]
+    fn a_partial_retraction_goes_as_far_as_it_can() {
+        let plane = FocalPlane::bench19();
+        let margin = 0.1;
+        let (mut partial, mut stuck) = (0, 0);
+        for seed in 0..6 {
+            let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
+            let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
+            let targets = a.final_configuration().angles;
+            for i in 0..plane.len() {
+                let full = search_uncached(&plane, i, &targets, Goal::Retracted, margin, None);
+                let part = search_uncached(&plane, i, &targets, Goal::Partly, margin, None);
+                match (full, part) {
+                    (Some(full), part) => assert_eq!(Some(full), part, "seed {seed} robot {i}"),
+                    (None, Some(cells)) => {
+                        partial += 1;
+                        let end = cells.last().unwrap();
+                        let (was, now) =
+                            ((targets[i].beta - 180.0).abs(), (end.beta - 180.0).abs());
+                        assert!(now <= was - GRID_DEG + 1e-9, "seed {seed} robot {i}");
+                        assert!(now > 0.0, "seed {seed} robot {i}: it could retract");
+                        for c in &cells[1..] {
+                            let capsule = plane.capsule(i, *c);
+                            for &k in plane.neighbours(i) {
+                                let other = plane.capsule(k, targets[k]);
+                                assert!(capsule.clearance(&other) >= margin);
+                            }
+                        }
+                    }
+                    (None, None) => stuck += 1,
+                }
+            }
+        }
+        assert!(partial > 0, "{partial} partial, {stuck} stuck");
     }
 
     /// Leaving a neighbour out only frees space: whenever a robot can
