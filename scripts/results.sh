@@ -4,8 +4,8 @@
 # resumes an interrupted suite and otherwise only remakes the reports.
 # Scenarios per case (environment): BENCH19_TRIALS (1000),
 # POPULATIONS_TRIALS (1000, condition only), COORDINATION_TRIALS (100),
-# DISTRIBUTIONS_TRIALS (100), HEX500_TRIALS (10: the bench suite on a
-# 500-robot plane, minutes per plan), FIELD19_TRIALS and FIELD500_TRIALS
+# DISTRIBUTIONS_TRIALS (100), HEX500_TRIALS (100: the bench suite on a
+# 500-robot plane, seconds per plan), FIELD19_TRIALS and FIELD500_TRIALS
 # (1000 each: the field alone, no fallback, for the confusion matrix of
 # the completeness condition); THREADS (0: every core). SUITES limits the
 # suites run (default all); a suite not run keeps its last report.
@@ -32,7 +32,7 @@ run bench19 bench19 "${BENCH19_TRIALS:-1000}"
 run populations populations "${POPULATIONS_TRIALS:-1000}" --mode condition
 run coordination coordination "${COORDINATION_TRIALS:-100}"
 run distributions distributions "${DISTRIBUTIONS_TRIALS:-100}"
-run hex500 bench19 "${HEX500_TRIALS:-10}" --layout hex:500
+run hex500 bench19 "${HEX500_TRIALS:-100}" --layout hex:500
 run field19 bench19 "${FIELD19_TRIALS:-1000}" --mode field
 run field500 bench19 "${FIELD500_TRIALS:-1000}" --mode field --layout hex:500
 
