@@ -135,41 +135,36 @@ fn bench_scenarios_plan_safely() {
     }
 }
 
+/// Bench seed `seed`, planned directly with `params`.
+fn bench_plan(seed: u64, params: &CapfParams) -> csa_core::planner::Plan {
+    let plane = FocalPlane::bench19();
+    let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
+    let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
+    let targets = a.final_configuration();
+    plan(&plane, &s.start, &targets, Coordination::Direct, params).unwrap()
+}
+
 #[test]
 fn without_the_fallback_the_field_alone_is_reported() {
     // With the fallback off the plan is the field's own: the robots it
     // leaves short are named with how far they stopped, the trajectory
     // still verifies, and exactly the robots the field brought in arrive.
-    let plane = FocalPlane::bench19();
-    let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, 1)).unwrap();
-    let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
-    let targets = a.final_configuration();
-    let field_only = CapfParams {
-        fallback: false,
-        ..CapfParams::default()
-    };
-    let alone = plan(
-        &plane,
-        &s.start,
-        &targets,
-        Coordination::Direct,
-        &field_only,
-    )
-    .unwrap();
+    let alone = bench_plan(
+        1,
+        &CapfParams {
+            fallback: false,
+            ..CapfParams::default()
+        },
+    );
     // The fallback continuing from where the field stopped (not from the
     // start), so the robots the field brought in are the same.
-    let from_field = CapfParams {
-        fallback_from_start: false,
-        ..CapfParams::default()
-    };
-    let full = plan(
-        &plane,
-        &s.start,
-        &targets,
-        Coordination::Direct,
-        &from_field,
-    )
-    .unwrap();
+    let full = bench_plan(
+        1,
+        &CapfParams {
+            fallback_from_start: false,
+            ..CapfParams::default()
+        },
+    );
     assert!(alone.verification.ok, "{:?}", alone.verification.violations);
     assert_eq!(alone.outcome.fallback_waves, 0);
     assert!(!alone.outcome.complete, "seed 1 needs the fallback");
@@ -202,30 +197,14 @@ fn when_the_fallback_would_refold_most_robots_it_starts_from_the_start() {
     // configuration (the field's motion dropped), the coordination is
     // shorter than folding everything away again from where the field
     // stopped.
-    let plane = FocalPlane::bench19();
-    let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, 1)).unwrap();
-    let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
-    let targets = a.final_configuration();
-    let restart = plan(
-        &plane,
-        &s.start,
-        &targets,
-        Coordination::Direct,
-        &CapfParams::default(),
-    )
-    .unwrap();
-    let from_field = CapfParams {
-        fallback_from_start: false,
-        ..CapfParams::default()
-    };
-    let resumed = plan(
-        &plane,
-        &s.start,
-        &targets,
-        Coordination::Direct,
-        &from_field,
-    )
-    .unwrap();
+    let restart = bench_plan(1, &CapfParams::default());
+    let resumed = bench_plan(
+        1,
+        &CapfParams {
+            fallback_from_start: false,
+            ..CapfParams::default()
+        },
+    );
     for p in [&restart, &resumed] {
         assert!(p.outcome.complete, "{:?}", p.verification.violations);
         assert!(p.outcome.fallback_waves > 0);

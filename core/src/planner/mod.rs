@@ -491,49 +491,31 @@ fn fall_back(
             ..finish(plane, fresh, waiting, 0.0, targets, params)
         }
     };
+    let from_field = |f: Finished| finish(plane, f.paths, f.outcomes, f.end_s, targets, params);
     let complete = |f: &Finished| f.outcomes.iter().all(|o| o.arrived);
-    // Of two incomplete ones, the one that brings more robots in.
-    let better = |a: Finished, b: Finished| {
+    // The second if it brings more robots in (a complete one does, the
+    // first having left some short).
+    let better = |first: Finished, second: Finished| {
         let arrived = |f: &Finished| f.outcomes.iter().filter(|o| o.arrived).count();
-        if arrived(&b) > arrived(&a) { b } else { a }
+        if arrived(&second) > arrived(&first) {
+            second
+        } else {
+            first
+        }
     };
     if params.fallback_from_start && fallback::from_start_pays(plane, &short) {
         let first = from_start(&field.outcomes);
         if complete(&first) {
             return first;
         }
-        let second = finish(
-            plane,
-            field.paths,
-            field.outcomes,
-            field.end_s,
-            targets,
-            params,
-        );
-        return if complete(&second) {
-            second
-        } else {
-            better(first, second)
-        };
+        return better(first, from_field(field));
     }
     let outcomes = field.outcomes.clone();
-    let first = finish(
-        plane,
-        field.paths,
-        field.outcomes,
-        field.end_s,
-        targets,
-        params,
-    );
+    let first = from_field(field);
     if complete(&first) || !fallback::fits_one_cluster(plane) {
         return first;
     }
-    let second = from_start(&outcomes);
-    if complete(&second) {
-        second
-    } else {
-        better(first, second)
-    }
+    better(first, from_start(&outcomes))
 }
 
 /// Runs the fallback on what the field left short, if anything: the paths,

@@ -22,6 +22,18 @@ use crate::robot::JointAngles;
 /// (22.4 mm from the alpha axis) per step, 0.65 mm on a diagonal.
 pub(super) const GRID_DEG: f64 = 1.0;
 
+/// The eight steps from a cell to its neighbours (alpha, beta).
+const STEPS: [(i64, i64); 8] = [
+    (1, 0),
+    (-1, 0),
+    (0, 1),
+    (0, -1),
+    (1, 1),
+    (1, -1),
+    (-1, 1),
+    (-1, -1),
+];
+
 /// Grid steps with an end closer than this (mm) are checked in between.
 const EDGE_CHECK_MM: f64 = 0.7;
 
@@ -322,16 +334,7 @@ fn search_uncached(
                 nearest = ((here.beta - 180.0).abs(), c);
             }
             let (ca, cb) = ((c % wa) as i64, (c / wa) as i64);
-            for (da, db) in [
-                (1, 0),
-                (-1, 0),
-                (0, 1),
-                (0, -1),
-                (1, 1),
-                (1, -1),
-                (-1, 1),
-                (-1, -1),
-            ] {
+            for (da, db) in STEPS {
                 let (na, nb) = (ca + da, cb + db);
                 if na < 0 || nb < 0 || na >= wa as i64 || nb >= wb as i64 {
                     continue;
@@ -424,16 +427,7 @@ fn coarse_reachable(
         if is_goal(x, y) {
             return true;
         }
-        for (dx, dy) in [
-            (1, 0),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ] {
+        for (dx, dy) in STEPS {
             let (nx, ny) = (x + dx, y + dy);
             if nx < 0 || ny < 0 || nx >= na || ny >= nb || seen[index(nx, ny)] {
                 continue;
