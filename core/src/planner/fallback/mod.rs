@@ -48,9 +48,10 @@ const RETRACT_ORDERS: usize = 6;
 const CLUSTER_GROWTH: usize = 1;
 /// ...and attempted only up to this many robots. A 500-robot plane where
 /// the field leaves 218 robots short needs one cluster of all 500 (with a
-/// limit of 64, 104 robots stayed short; without, all arrive, in about
-/// 5 minutes of planning, `csa plan --layout hex:500 --seed 0`); beyond a
-/// thousand the fold-and-deploy of one cluster takes too long to be of use.
+/// limit of 64, 104 robots stayed short; without, all arrive, in 3.6 s of
+/// planning now, `csa plan --layout hex:500 --seed 0`); at 5000 robots a
+/// limit of 4096 brought no more robots in and took half as long again
+/// (`docs/algorithm.md`).
 const MAX_CLUSTER: usize = 1024;
 
 /// At most this many path searches to find a robot that can make way.
