@@ -116,6 +116,19 @@ impl RobotGeometry {
         )
     }
 
+    /// How far any point of the collision segment can move when the joints
+    /// turn by at most `alpha_deg` and `beta_deg` (mm; per second for
+    /// speeds in degrees per second): `alpha_len |da| + rho (|da| + |db|)`
+    /// in radians, rho the segment's farthest point from the elbow (the
+    /// arcs, which bound the chords).
+    pub fn arm_travel_mm(&self, alpha_deg: f64, beta_deg: f64) -> f64 {
+        let rho = self
+            .collision_start_mm
+            .abs()
+            .max(self.collision_end_mm.abs());
+        (self.alpha_len_mm * alpha_deg + rho * (alpha_deg + beta_deg)).to_radians()
+    }
+
     /// The fibre position (mm) of a robot with its base at `base`.
     #[inline]
     pub fn fibre(&self, base: DVec2, angles: JointAngles) -> DVec2 {

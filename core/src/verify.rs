@@ -166,14 +166,12 @@ pub fn verify(
     let mut violations = Vec::new();
     let motions = motions(plane, start, trajectory, options, &mut violations);
     let g = &plane.geometry;
-    let rho = g.collision_start_mm.abs().max(g.collision_end_mm.abs());
     // Speed bound of every capsule point of each robot (mm/s).
     let speed: Vec<f64> = motions
         .iter()
         .map(|m| {
             m.map_or(0.0, |r| {
-                let (wa, wb) = (r.alpha.max_speed_dps(), r.beta.max_speed_dps());
-                (g.alpha_len_mm * wa + rho * (wa + wb)).to_radians()
+                g.arm_travel_mm(r.alpha.max_speed_dps(), r.beta.max_speed_dps())
             })
         })
         .collect();

@@ -109,7 +109,7 @@ async fn every_injected_fault_stops_and_locks_the_bench() {
         .iter()
         .find(|r| r.robot == 12)
         .expect("robot 12 moves");
-    let collide_at_s = 0.5 * twelve.alpha.end_s().max(twelve.beta.end_s());
+    let collide_at_s = 0.5 * twelve.end_s();
     let cases: Vec<(Faults, &str)> = vec![
         (
             Faults {

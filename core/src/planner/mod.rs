@@ -539,7 +539,7 @@ fn finish(
     }
     end_s = paths
         .iter()
-        .map(|p| p.alpha.end_s().max(p.beta.end_s()))
+        .map(RobotTrajectory::end_s)
         .fold(end_s, f64::max);
     let mut angles: Vec<JointAngles> = paths.iter().map(|p| p.at(f64::INFINITY)).collect();
     let mut arrival: Vec<Option<f64>> = outcomes

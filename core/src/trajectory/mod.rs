@@ -94,6 +94,11 @@ impl RobotTrajectory {
     pub fn at(&self, t: f64) -> JointAngles {
         JointAngles::new(self.alpha.at(t), self.beta.at(t))
     }
+
+    /// When the later joint's path ends (s).
+    pub fn end_s(&self) -> f64 {
+        self.alpha.end_s().max(self.beta.end_s())
+    }
 }
 
 /// The trajectories of the robots that move.
@@ -136,7 +141,7 @@ impl Trajectory {
     pub fn duration_s(&self) -> f64 {
         self.robots
             .iter()
-            .map(|r| r.alpha.end_s().max(r.beta.end_s()))
+            .map(RobotTrajectory::end_s)
             .fold(0.0, f64::max)
     }
 

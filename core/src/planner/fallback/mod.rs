@@ -132,7 +132,7 @@ pub(crate) fn resolve(
         schedule(plane, waves, paths, angles, history, t0, margin_mm, report);
         for (i, _) in waves.iter().flatten() {
             if at_target(*i, angles) {
-                arrival_s[*i] = Some(paths[*i].alpha.end_s().max(paths[*i].beta.end_s()));
+                arrival_s[*i] = Some(paths[*i].end_s());
             }
         }
     };
@@ -612,11 +612,7 @@ fn run_move(
         p.points.extend_from_slice(&m.points[1..]);
     }
     angles[i] = path.at(f64::INFINITY);
-    end_of(path).max(t)
-}
-
-fn end_of(path: &RobotTrajectory) -> f64 {
-    path.alpha.end_s().max(path.beta.end_s())
+    path.end_s().max(t)
 }
 
 /// One wave: among `candidates` (in order of precedence), the robots that

@@ -243,16 +243,18 @@ fn search_uncached(
         Goal::Retracted | Goal::Partly => (a.beta - 180.0).abs() / vb,
     };
     // The goal is reached from a cell within a grid step of it.
-    let finish = |a: JointAngles, ca: f64| -> Option<JointAngles> {
+    // The goal pose a path from `a` would end on, if `a` is near enough.
+    let goal_from = |a: JointAngles| {
         let end = match goal {
             Goal::Exact(t) => t,
             Goal::Retracted | Goal::Partly => JointAngles::new(a.alpha, 180.0),
         };
         let near = (end.alpha - a.alpha).abs() <= GRID_DEG + 1e-9
             && (end.beta - a.beta).abs() <= GRID_DEG + 1e-9;
-        if !near {
-            return None;
-        }
+        near.then_some(end)
+    };
+    let finish = |a: JointAngles, ca: f64| -> Option<JointAngles> {
+        let end = goal_from(a)?;
         let ce = clearance(end);
         (ce >= margin_mm && edge_free(a, end, ca, ce)).then_some(end)
     };
@@ -270,14 +272,12 @@ fn search_uncached(
             (a_lo, a_hi),
             (b_lo, b_hi),
             |ka, kb| clearance_of(capsule_at(ka, kb)),
-            |ka, kb| match goal {
-                Goal::Exact(t) => {
-                    (t.alpha - (from.alpha + ka as f64 * GRID_DEG)).abs() <= GRID_DEG + 1e-9
-                        && (t.beta - (from.beta + kb as f64 * GRID_DEG)).abs() <= GRID_DEG + 1e-9
-                }
-                Goal::Retracted | Goal::Partly => {
-                    (180.0 - (from.beta + kb as f64 * GRID_DEG)).abs() <= GRID_DEG + 1e-9
-                }
+            |ka, kb| {
+                goal_from(JointAngles::new(
+                    from.alpha + ka as f64 * GRID_DEG,
+                    from.beta + kb as f64 * GRID_DEG,
+                ))
+                .is_some()
             },
             |ka, kb| {
                 heuristic(JointAngles::new(
@@ -370,14 +370,10 @@ fn search_uncached(
 const BLOCK: i64 = 4;
 
 /// How far any point of a robot's capsule moves when each joint turns by
-/// up to half a block (mm): from a block's centre to any of its cells
-/// (`alpha_len |da| + rho (|da| + |db|)`, the chords under the arcs, rho
-/// the capsule axis's farthest point from the elbow).
+/// up to half a block (mm): from a block's centre to any of its cells.
 fn coarse_slack_mm(plane: &FocalPlane) -> f64 {
-    let g = &plane.geometry;
-    let rho = g.collision_start_mm.abs().max(g.collision_end_mm.abs());
     let half = (BLOCK - 1) as f64 / 2.0 * GRID_DEG;
-    (g.alpha_len_mm * half + rho * 2.0 * half).to_radians()
+    plane.geometry.arm_travel_mm(half, half)
 }
 
 /// Whether the grid search could succeed, judged on blocks of `BLOCK` x

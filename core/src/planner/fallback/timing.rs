@@ -67,18 +67,6 @@ pub(super) fn timed_move(
     mv
 }
 
-/// The top speed of any capsule point of a robot at full joint speeds
-/// (mm/s).
-fn top_speed_mm_s(plane: &FocalPlane) -> f64 {
-    let g = &plane.geometry;
-    let rho = g.collision_start_mm.abs().max(g.collision_end_mm.abs());
-    (g.alpha_len_mm * g.alpha_speed_dps + rho * (g.alpha_speed_dps + g.beta_speed_dps)).to_radians()
-}
-
-fn end_s(path: &RobotTrajectory) -> f64 {
-    path.alpha.end_s().max(path.beta.end_s())
-}
-
 /// Whether robot `i` moving along `mv` (from its first point on, then
 /// standing at its end) keeps [`CLEAR_MM`] from robot `k` on its path.
 fn clear_of(
@@ -88,8 +76,10 @@ fn clear_of(
     k: usize,
     path: &RobotTrajectory,
 ) -> bool {
-    let v = top_speed_mm_s(plane);
-    let (end_i, end_k) = (end_s(mv), end_s(path));
+    // The top speed of any capsule point at full joint speeds (mm/s).
+    let g = &plane.geometry;
+    let v = g.arm_travel_mm(g.alpha_speed_dps, g.beta_speed_dps);
+    let (end_i, end_k) = (mv.end_s(), path.end_s());
     let horizon = end_i.max(end_k);
     let mut t = mv.alpha.points[0].0;
     loop {
@@ -123,7 +113,7 @@ pub(super) fn earliest_start(
     sweep_start: f64,
 ) -> f64 {
     if sweep_start <= own {
-        return sweep_start.max(own);
+        return sweep_start;
     }
     let mut candidates: Vec<f64> = waits
         .iter()
@@ -238,7 +228,7 @@ mod tests {
             .map(|r| timed_move(&plane, r, start.angles[r], &[start.angles[r]], 0.0))
             .collect();
         paths[k] = timed_move(&plane, k, sk, &line(sk, ek), 0.0);
-        let k_end = end_s(&paths[k]);
+        let k_end = paths[k].end_s();
         let mut waits = vec![f64::NEG_INFINITY; plane.neighbours(i).len()];
         waits[0] = k_end;
 
