@@ -335,6 +335,15 @@ fn groups(plane: &FocalPlane, marked: &[bool]) -> Vec<Vec<usize>> {
 /// retract the cluster from `angles`, turn the retracted robots to where
 /// the retraction from the targets ends, then play that retraction
 /// backwards. `None` when some step finds no path.
+///
+/// A robot's own motion is then its fold, its folded turn and its deploy
+/// one after the other, where going straight would move both joints at
+/// once. So each retraction turns the first arm on its way where it can
+/// ([`Goal::FoldTowards`]): the one from the targets towards the start's
+/// alpha, by as much as its second arm's travel covers in time, and the
+/// one from `angles` towards wherever the first ended. On 100 bench
+/// scenarios this took the mean coordination from 45.2 s to 34.8 s
+/// (`docs/algorithm.md`).
 fn attempt(
     plane: &FocalPlane,
     angles: &[JointAngles],
@@ -342,13 +351,23 @@ fn attempt(
     cluster: &[usize],
     margin_mm: f64,
 ) -> Option<Vec<Wave>> {
-    let mut out = angles.to_vec();
-    let fold = retract_retrying(plane, &mut out, cluster, margin_mm)?;
+    let g = &plane.geometry;
+    let deploy_aim: Vec<f64> = targets
+        .iter()
+        .zip(angles)
+        .map(|(t, a)| {
+            let covered = (180.0 - t.beta).abs() * g.alpha_speed_dps / g.beta_speed_dps;
+            t.alpha + (a.alpha - t.alpha).clamp(-covered, covered)
+        })
+        .collect();
     let mut back = angles.to_vec();
     for &i in cluster {
         back[i] = targets[i];
     }
-    let unfold = retract_retrying(plane, &mut back, cluster, margin_mm)?;
+    let unfold = retract_retrying(plane, &mut back, cluster, &deploy_aim, margin_mm)?;
+    let fold_aim: Vec<f64> = back.iter().map(|a| a.alpha).collect();
+    let mut out = angles.to_vec();
+    let fold = retract_retrying(plane, &mut out, cluster, &fold_aim, margin_mm)?;
     // Between the two retracted states only alpha turns.
     let mut turn = Vec::new();
     loop {
@@ -388,13 +407,14 @@ fn retract_retrying(
     plane: &FocalPlane,
     angles: &mut [JointAngles],
     cluster: &[usize],
+    aim: &[f64],
     margin_mm: f64,
 ) -> Option<Vec<Wave>> {
     let mut order = cluster.to_vec();
     let mut rng = ChaCha8Rng::seed_from_u64(0x5eed);
     for _ in 0..RETRACT_ORDERS {
         let mut trial = angles.to_vec();
-        if let Some(waves) = retract(plane, &mut trial, &order, margin_mm) {
+        if let Some(waves) = retract(plane, &mut trial, &order, aim, margin_mm) {
             angles.copy_from_slice(&trial);
             return Some(waves);
         }
@@ -404,14 +424,17 @@ fn retract_retrying(
 }
 
 /// Waves that bring every robot of `cluster` to beta 180 degrees from
-/// `angles` (updated), greedily: each wave moves every robot that finds a
-/// path. `None` when some robot cannot retract.
+/// `angles` (updated), each turning its first arm towards `aim` (degrees,
+/// by robot) on the way where that pays, greedily: each wave moves every
+/// robot that finds a path. `None` when some robot cannot retract.
 fn retract(
     plane: &FocalPlane,
     angles: &mut [JointAngles],
     cluster: &[usize],
+    aim: &[f64],
     margin_mm: f64,
 ) -> Option<Vec<Wave>> {
+    let fold = |i: usize| Goal::FoldTowards(aim[i]);
     let mut waves = Vec::new();
     let mut in_cluster = vec![false; plane.len()];
     for &i in cluster {
@@ -446,7 +469,7 @@ fn retract(
                 })
             })
             .collect();
-        let mut moves = wave(plane, angles, &free_disc, |_| Goal::Retracted, margin_mm);
+        let mut moves = wave(plane, angles, &free_disc, fold, margin_mm);
         // Nobody free to go: one robot folds across an arm that reaches
         // into its disc, provided that arm can still retract afterwards.
         if moves.is_empty() {
@@ -455,7 +478,7 @@ fn retract(
                 .collect();
         }
         if moves.is_empty() {
-            moves = wave(plane, angles, &todo, |_| Goal::Retracted, margin_mm);
+            moves = wave(plane, angles, &todo, fold, margin_mm);
         }
         if moves.is_empty() {
             moves = match make_way(

@@ -37,6 +37,20 @@ const STEPS: [(i64, i64); 8] = [
 /// Grid steps with an end closer than this (mm) are checked in between.
 const EDGE_CHECK_MM: f64 = 0.7;
 
+/// A path's cost is its time at full speed plus this (s) per degree of
+/// joint travel: where one joint sets the pace, the other's moves cost no
+/// time, and without it a fold ended with the first arm anywhere (mean
+/// first-arm travel 217 degrees per robot on bench seed 1, 116 with it),
+/// to be turned back folded. A thousandth of the 1/12 s a degree takes.
+const TRAVEL_S_PER_DEG: f64 = 0.001;
+
+/// The weight on the estimate of a [`Goal::FoldTowards`] search (weighted
+/// A*: its paths cost at most this much more than the best). The best
+/// fold towards an alpha has to rule out every way of turning on the
+/// way, and the plain estimate made the bench's planning half as long
+/// again; 1.2 measured best of 1, 1.2 and 2 (`docs/algorithm.md`).
+const FOLD_WEIGHT: f64 = 1.2;
+
 /// Where a searched path must end.
 #[derive(Clone, Copy)]
 pub(super) enum Goal {
@@ -44,6 +58,10 @@ pub(super) enum Goal {
     Exact(JointAngles),
     /// Any angles with beta 180 degrees.
     Retracted,
+    /// Beta 180 degrees, the cost counting the turn of the first arm to
+    /// this alpha (degrees) that follows, folded: a fold that can turn on
+    /// its way does.
+    FoldTowards(f64),
     /// Retracted if it can be, otherwise as far towards it as the robot
     /// can go: the reachable cell with beta nearest 180 degrees, a grid
     /// step or more nearer than the start's (`None` if there is none).
@@ -94,6 +112,7 @@ fn remembered(
         Goal::Exact(t) => (0u8, t.alpha.to_bits(), t.beta.to_bits()),
         Goal::Retracted => (1, 0, 0),
         Goal::Partly => (2, 0, 0),
+        Goal::FoldTowards(alpha) => (3, alpha.to_bits(), 0),
     };
     let key = (i, tag, ga, gb, margin_mm.to_bits(), absent);
     let snapshot: Vec<u64> = std::iter::once(i)
@@ -236,18 +255,33 @@ fn search_uncached(
                 clearance(p) >= margin_mm.min(ca).min(cb)
             })
     };
-    // Cost to go (s), admissible: the slower joint at full speed.
+    // The cost of going straight from `a` to `b` (s): the slower joint
+    // at full speed, plus the travel.
     let (va, vb) = (g.alpha_speed_dps, g.beta_speed_dps);
+    let cost_between = |(da, db): (f64, f64)| {
+        let (da, db) = (da.abs(), db.abs());
+        (da / va).max(db / vb) + TRAVEL_S_PER_DEG * (da + db)
+    };
+    // Cost to go (s), the straight line's: admissible, and consistent.
     let heuristic = |a: JointAngles| match goal {
-        Goal::Exact(t) => ((t.alpha - a.alpha).abs() / va).max((t.beta - a.beta).abs() / vb),
-        Goal::Retracted | Goal::Partly => (a.beta - 180.0).abs() / vb,
+        Goal::Exact(t) => cost_between((t.alpha - a.alpha, t.beta - a.beta)),
+        Goal::Retracted | Goal::Partly => cost_between((0.0, 180.0 - a.beta)),
+        Goal::FoldTowards(alpha) => FOLD_WEIGHT * cost_between((alpha - a.alpha, 180.0 - a.beta)),
+    };
+    // What a path ending at `end` leaves to do: the folded turn of
+    // `Goal::FoldTowards`.
+    let after = |end: JointAngles| match goal {
+        Goal::FoldTowards(alpha) => cost_between((alpha - end.alpha, 0.0)),
+        _ => 0.0,
     };
     // The goal is reached from a cell within a grid step of it.
     // The goal pose a path from `a` would end on, if `a` is near enough.
     let goal_from = |a: JointAngles| {
         let end = match goal {
             Goal::Exact(t) => t,
-            Goal::Retracted | Goal::Partly => JointAngles::new(a.alpha, 180.0),
+            Goal::Retracted | Goal::Partly | Goal::FoldTowards(_) => {
+                JointAngles::new(a.alpha, 180.0)
+            }
         };
         let near = (end.alpha - a.alpha).abs() <= GRID_DEG + 1e-9
             && (end.beta - a.beta).abs() <= GRID_DEG + 1e-9;
@@ -304,8 +338,6 @@ fn search_uncached(
         state[start] = clearance(from);
         touched.push(start);
         open.push((Reverse(Key::new(heuristic(from), 0.0)), start));
-        let step_a = GRID_DEG / va;
-        let step_b = GRID_DEG / vb;
         // The path to cell `c`, then `end` if given.
         let path_to = |parent: &[usize], c: usize, end: Option<JointAngles>| {
             let mut path: Vec<JointAngles> = end.into_iter().collect();
@@ -321,14 +353,33 @@ fn search_uncached(
         // For `Goal::Partly`: the expanded cell with beta nearest 180 (its
         // distance from 180 in degrees).
         let mut nearest = ((from.beta - 180.0).abs(), start);
+        // For `Goal::FoldTowards`, whose ends differ in what is left after
+        // them: the best end found so far (its total cost, last cell and
+        // end), which enters the open list as `END`; the search is over
+        // when it comes first.
+        const END: usize = usize::MAX;
+        let mut best_end: Option<(f64, usize, JointAngles)> = None;
         while let Some((Reverse(key), c)) = open.pop() {
+            if c == END {
+                let (_, last, end) = best_end.expect("the end entered has its end");
+                return Some(path_to(parent, last, Some(end)));
+            }
             let f = key.f;
             let here = cell_angles(c);
             if f > cost[c] + heuristic(here) + 1e-12 {
                 continue;
             }
             if let Some(end) = finish(here, state[c]) {
-                return Some(path_to(parent, c, Some(end)));
+                let left = after(end);
+                if left == 0.0 {
+                    return Some(path_to(parent, c, Some(end)));
+                }
+                let total =
+                    cost[c] + cost_between((end.alpha - here.alpha, end.beta - here.beta)) + left;
+                if best_end.is_none_or(|(best, _, _)| total < best) {
+                    best_end = Some((total, c, end));
+                    open.push((Reverse(Key::new(total, total)), END));
+                }
             }
             if (here.beta - 180.0).abs() < nearest.0 {
                 nearest = ((here.beta - 180.0).abs(), c);
@@ -348,12 +399,7 @@ fn search_uncached(
                 if state[nc] < margin_mm || !edge_free(here, there, state[c], state[nc]) {
                     continue;
                 }
-                let step = match (da != 0, db != 0) {
-                    (true, true) => step_a.max(step_b),
-                    (true, false) => step_a,
-                    _ => step_b,
-                };
-                let nk = cost[c] + step;
+                let nk = cost[c] + cost_between((da as f64 * GRID_DEG, db as f64 * GRID_DEG));
                 if nk < cost[nc] {
                     cost[nc] = nk;
                     parent[nc] = c;
