@@ -358,4 +358,4 @@ fn same_seed_same_plan_everywhere() {
     assert_eq!(plan_digest(&p), EXPECTED_HEX7_SEED_8);
 }
 
-const EXPECTED_HEX7_SEED_8: u64 = 0xd88e_174d_42ad_3130;
+const EXPECTED_HEX7_SEED_8: u64 = 0x6f09_313f_3204_fd25;

@@ -434,7 +434,14 @@ fn retract(
     aim: &[f64],
     margin_mm: f64,
 ) -> Option<Vec<Wave>> {
-    let fold = |i: usize| Goal::FoldTowards(aim[i]);
+    // The loop is a function of the cluster's angles: when they come back
+    // to where they were, it would go round for ever (a neighbour making
+    // way and turning back, 2000 waves until the limit on a 500-robot
+    // plane, `csa plan --layout hex:500 --seed 0`). The first time, the
+    // robots stop turning towards their aim (turning on the way can take
+    // a robot back into the room just made); the second, this order fails.
+    let mut seen = std::collections::HashSet::new();
+    let mut plain = false;
     let mut waves = Vec::new();
     let mut in_cluster = vec![false; plane.len()];
     for &i in cluster {
@@ -452,6 +459,24 @@ fn retract(
         if todo.is_empty() {
             return Some(waves);
         }
+        let here: Vec<u64> = cluster
+            .iter()
+            .flat_map(|&i| [angles[i].alpha.to_bits(), angles[i].beta.to_bits()])
+            .collect();
+        if !seen.insert(here) {
+            if plain {
+                return None;
+            }
+            plain = true;
+            seen.clear();
+        }
+        let fold = |i: usize| {
+            if plain {
+                Goal::Retracted
+            } else {
+                Goal::FoldTowards(aim[i])
+            }
+        };
         // A robot whose fold disc another arm reaches into waits for that
         // arm to retract first: its folded second arm, pointing anywhere,
         // could trap it (unless nobody can move otherwise).

@@ -44,12 +44,15 @@ const EDGE_CHECK_MM: f64 = 0.7;
 /// to be turned back folded. A thousandth of the 1/12 s a degree takes.
 const TRAVEL_S_PER_DEG: f64 = 0.001;
 
-/// The weight on the estimate of a [`Goal::FoldTowards`] search (weighted
-/// A*: its paths cost at most this much more than the best). The best
-/// fold towards an alpha has to rule out every way of turning on the
-/// way, and the plain estimate made the bench's planning half as long
-/// again; 1.2 measured best of 1, 1.2 and 2 (`docs/algorithm.md`).
-const FOLD_WEIGHT: f64 = 1.2;
+/// What a [`Goal::FoldTowards`] search charges (s) per degree of the
+/// first arm's turn left after its fold: twice the travel cost, so the
+/// first arm turns on the way wherever that costs no time (the second
+/// arm setting the pace) and no detour, and the search stays about as
+/// small as a plain retraction's. Charging the turn's real time instead
+/// found folds that also turn round obstacles, for about the same
+/// coordination, but each search filled the wide plateaus of equal cost
+/// that time on a grid has (`docs/algorithm.md`).
+const TURN_S_PER_DEG: f64 = 2.0 * TRAVEL_S_PER_DEG;
 
 /// Where a searched path must end.
 #[derive(Clone, Copy)]
@@ -266,12 +269,23 @@ fn search_uncached(
     let heuristic = |a: JointAngles| match goal {
         Goal::Exact(t) => cost_between((t.alpha - a.alpha, t.beta - a.beta)),
         Goal::Retracted | Goal::Partly => cost_between((0.0, 180.0 - a.beta)),
-        Goal::FoldTowards(alpha) => FOLD_WEIGHT * cost_between((alpha - a.alpha, 180.0 - a.beta)),
+        // Exact without obstacles: the first arm turns for free in time
+        // while the second retracts, and what it cannot turn then is
+        // charged after. A looser estimate (travel cost on all of the
+        // turn) made each search fill the cells a plain retraction ties
+        // between, ten times the cells.
+        Goal::FoldTowards(alpha) => {
+            let (turn, fold) = ((alpha - a.alpha).abs(), (180.0 - a.beta).abs());
+            let on_the_way = turn.min(fold * va / vb);
+            cost_between((0.0, fold))
+                + TRAVEL_S_PER_DEG * on_the_way
+                + TURN_S_PER_DEG * (turn - on_the_way)
+        }
     };
     // What a path ending at `end` leaves to do: the folded turn of
     // `Goal::FoldTowards`.
     let after = |end: JointAngles| match goal {
-        Goal::FoldTowards(alpha) => cost_between((alpha - end.alpha, 0.0)),
+        Goal::FoldTowards(alpha) => TURN_S_PER_DEG * (alpha - end.alpha).abs(),
         _ => 0.0,
     };
     // The goal is reached from a cell within a grid step of it.
@@ -331,6 +345,7 @@ fn search_uncached(
             state,
             cost,
             parent,
+            closed,
             open,
             touched,
         } = scratch;
@@ -366,9 +381,10 @@ fn search_uncached(
             }
             let f = key.f;
             let here = cell_angles(c);
-            if f > cost[c] + heuristic(here) + 1e-12 {
+            if closed[c] || f > cost[c] + heuristic(here) + 1e-12 {
                 continue;
             }
+            closed[c] = true;
             if let Some(end) = finish(here, state[c]) {
                 let left = after(end);
                 if left == 0.0 {
@@ -391,6 +407,9 @@ fn search_uncached(
                     continue;
                 }
                 let nc = (na + nb * wa as i64) as usize;
+                if closed[nc] {
+                    continue;
+                }
                 let there = cell_angles(nc);
                 if state[nc].is_nan() {
                     state[nc] = cell_clearance(na + a_lo, nb + b_lo);
@@ -496,6 +515,11 @@ struct Scratch {
     cost: Vec<f64>,
     /// Per cell: where the best path came from.
     parent: Vec<usize>,
+    /// Per cell: expanded already, and never again. With consistent
+    /// estimates a closed cell's cost is the best; reopening one for a
+    /// cost better by a rounding error (or by an inflated estimate, tried
+    /// for [`Goal::FoldTowards`]) expanded cells over and over.
+    closed: Vec<bool>,
     open: BinaryHeap<(Reverse<Key>, usize)>,
     /// The cells evaluated (the only ones whose entries are set).
     touched: Vec<usize>,
@@ -511,11 +535,13 @@ impl Scratch {
             self.state[c] = f64::NAN;
             self.cost[c] = f64::INFINITY;
             self.parent[c] = usize::MAX;
+            self.closed[c] = false;
         }
         if self.state.len() < n {
             self.state.resize(n, f64::NAN);
             self.cost.resize(n, f64::INFINITY);
             self.parent.resize(n, usize::MAX);
+            self.closed.resize(n, false);
         }
         self.open.clear();
     }
@@ -578,6 +604,8 @@ mod tests {
 
     use super::*;
     use crate::assignment::{AssignmentOptions, assign};
+    use crate::layout::Layout;
+    use crate::robot::RobotGeometry;
     use crate::{Scenario, ScenarioSpec};
 
     /// The coarse pre-check only skips searches that fail: with and
@@ -614,6 +642,46 @@ mod tests {
             failed > 5 && failed < searches,
             "{failed} of {searches} failed"
         );
+    }
+
+    /// A lone robot's fold towards an alpha turns its first arm on the way
+    /// as far as the second arm's retraction takes in time, and no
+    /// further; a plain retraction leaves the first arm where it was.
+    #[test]
+    fn a_fold_towards_an_alpha_turns_on_its_way() {
+        let plane = FocalPlane::new(&Layout::hex(1, 22.4), RobotGeometry::paper_bench());
+        let g = &plane.geometry;
+        let angles = [JointAngles::new(100.0, 90.0)];
+        let time = |cells: &[JointAngles]| -> f64 {
+            cells
+                .windows(2)
+                .map(|w| {
+                    ((w[1].alpha - w[0].alpha).abs() / g.alpha_speed_dps)
+                        .max((w[1].beta - w[0].beta).abs() / g.beta_speed_dps)
+                })
+                .sum()
+        };
+        let fold_s = 90.0 / g.beta_speed_dps;
+        let turned = 90.0 * g.alpha_speed_dps / g.beta_speed_dps;
+        for (goal, alpha) in [
+            (Goal::Retracted, 100.0),
+            (Goal::FoldTowards(150.0), 150.0),
+            (Goal::FoldTowards(60.0), 60.0),
+            (Goal::FoldTowards(300.0), 100.0 + turned),
+        ] {
+            let cells = search_uncached(&plane, 0, &angles, goal, 0.1, None).unwrap();
+            let end = cells.last().unwrap();
+            assert_eq!(end.beta, 180.0);
+            assert!(
+                (end.alpha - alpha).abs() < 1e-9,
+                "{alpha}: ended at {end:?}"
+            );
+            assert!(
+                (time(&cells) - fold_s).abs() < 1e-9,
+                "{alpha}: {} s",
+                time(&cells)
+            );
+        }
     }
 
     /// A partial retraction is the retraction where there is one, and
