@@ -314,29 +314,32 @@ fn search_uncached(
     {
         return None;
     }
-    if COARSE.get()
-        && !matches!(goal, Goal::Partly)
-        && !coarse_reachable(
-            (a_lo, a_hi),
-            (b_lo, b_hi),
-            |ka, kb| clearance_of(capsule_at(ka, kb)),
-            |ka, kb| {
-                goal_from(JointAngles::new(
-                    from.alpha + ka as f64 * GRID_DEG,
-                    from.beta + kb as f64 * GRID_DEG,
-                ))
-                .is_some()
-            },
-            |ka, kb| {
-                heuristic(JointAngles::new(
-                    from.alpha + ka * GRID_DEG,
-                    from.beta + kb * GRID_DEG,
-                ))
-            },
-            margin_mm - coarse_slack_mm(plane),
-        )
-    {
-        return None;
+    if COARSE.get() && !matches!(goal, Goal::Partly) {
+        for block in COARSE_BLOCKS {
+            let reachable = coarse_reachable(
+                block,
+                (a_lo, a_hi),
+                (b_lo, b_hi),
+                |ka, kb| clearance_of(capsule_at(ka, kb)),
+                |ka, kb| {
+                    goal_from(JointAngles::new(
+                        from.alpha + ka as f64 * GRID_DEG,
+                        from.beta + kb as f64 * GRID_DEG,
+                    ))
+                    .is_some()
+                },
+                |ka, kb| {
+                    heuristic(JointAngles::new(
+                        from.alpha + ka * GRID_DEG,
+                        from.beta + kb * GRID_DEG,
+                    ))
+                },
+                margin_mm - coarse_slack_mm(plane, block),
+            );
+            if !reachable {
+                return None;
+            }
+        }
     }
     let start = ((-a_lo) + (-b_lo) * wa as i64) as usize;
     SCRATCH.with_borrow_mut(|scratch| {
@@ -431,21 +434,28 @@ fn search_uncached(
     })
 }
 
-/// Cells per side of a block of the coarse pre-check.
-const BLOCK: i64 = 4;
+/// Cells per side of the blocks of the coarse pre-check, coarsest first:
+/// each level proves more searches fail (a finer block has less slack),
+/// for more clearances. With 4 alone, failing searches that it let
+/// through were most of the planning time at 500 robots; 4, 2 and 1 (the
+/// last a flood of the cells that keep the margin, without the steps'
+/// checks in between) planned `csa plan --layout hex:500 --seed 0` in 4.4
+/// s against 6.5 s, and 100 bench scenarios in 6.8 s against 7.8 s
+/// (`docs/algorithm.md`).
+const COARSE_BLOCKS: [i64; 3] = [4, 2, 1];
 
 /// How far any point of a robot's capsule moves when each joint turns by
 /// up to half a block (mm): from a block's centre to any of its cells.
-fn coarse_slack_mm(plane: &FocalPlane) -> f64 {
-    let half = (BLOCK - 1) as f64 / 2.0 * GRID_DEG;
+fn coarse_slack_mm(plane: &FocalPlane, block: i64) -> f64 {
+    let half = (block - 1) as f64 / 2.0 * GRID_DEG;
     plane.geometry.arm_travel_mm(half, half)
 }
 
-/// Whether the grid search could succeed, judged on blocks of `BLOCK` x
-/// `BLOCK` cells: `false` only when it surely fails. A failed search fills
+/// Whether the grid search could succeed, judged on blocks of `block` x
+/// `block` cells: `false` only when it surely fails. A failed search fills
 /// the robot's whole free space (tens of thousands of cells, most of a
-/// retraction's time where robots are stuck); this fills it in blocks, a
-/// sixteenth of the clearances.
+/// retraction's time where robots are stuck); this fills it in blocks (of 4
+/// cells: a sixteenth of the clearances).
 ///
 /// Why `false` is sure: a block is passable when the clearance at its
 /// centre (`clearance(ka, kb)`, fractional cell offsets from the start) is
@@ -457,6 +467,7 @@ fn coarse_slack_mm(plane: &FocalPlane) -> f64 {
 /// (`near_goal(ka, kb)`, whole cell offsets), whose block is searched
 /// for. So a fine path maps onto a block path that this finds.
 fn coarse_reachable(
+    block: i64,
     (a_lo, a_hi): (i64, i64),
     (b_lo, b_hi): (i64, i64),
     clearance: impl Fn(f64, f64) -> f64,
@@ -464,15 +475,15 @@ fn coarse_reachable(
     towards: impl Fn(f64, f64) -> f64,
     floor_mm: f64,
 ) -> bool {
-    let blocks = |lo: i64, hi: i64| (hi - lo) / BLOCK + 1;
+    let blocks = |lo: i64, hi: i64| (hi - lo) / block + 1;
     let (na, nb) = (blocks(a_lo, a_hi), blocks(b_lo, b_hi));
     // A block's cells, as offsets from the start: lo..=hi on each axis.
-    let span = |lo: i64, hi: i64, k: i64| (lo + k * BLOCK, (lo + k * BLOCK + BLOCK - 1).min(hi));
+    let span = |lo: i64, hi: i64, k: i64| (lo + k * block, (lo + k * block + block - 1).min(hi));
     let is_goal = |x: i64, y: i64| {
         let ((a0, a1), (b0, b1)) = (span(a_lo, a_hi, x), span(b_lo, b_hi, y));
         (b0..=b1).any(|kb| (a0..=a1).any(|ka| near_goal(ka, kb)))
     };
-    let start = ((-a_lo) / BLOCK, (-b_lo) / BLOCK);
+    let start = ((-a_lo) / block, (-b_lo) / block);
     let mut seen = vec![false; (na * nb) as usize];
     let index = |x: i64, y: i64| (x + y * na) as usize;
     seen[index(start.0, start.1)] = true;
