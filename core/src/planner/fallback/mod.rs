@@ -137,15 +137,15 @@ pub(crate) fn resolve(
         }
     };
     for seeds in groups(plane, &ring(plane, &stuck)) {
+        let enabled: Vec<usize> = seeds
+            .iter()
+            .copied()
+            .filter(|&i| plane.robots[i].enabled)
+            .collect();
         let mut found = find_attempt(plane, angles, targets, &seeds, margin_mm);
         if found.is_none() {
             // No fold-and-deploy from here: send whoever can go straight to
             // its target, then try again from the new configuration.
-            let enabled: Vec<usize> = seeds
-                .iter()
-                .copied()
-                .filter(|&i| plane.robots[i].enabled)
-                .collect();
             let direct = straight_waves(plane, angles, targets, &enabled, margin_mm);
             if !direct.is_empty() {
                 apply(&direct, paths, angles, &mut history, arrival_s, &mut report);
@@ -155,6 +155,18 @@ pub(crate) fn resolve(
         if let Some((_, waves)) = found {
             apply(&waves, paths, angles, &mut history, arrival_s, &mut report);
             continue;
+        }
+        // No attempt brings the whole cluster in (or it is too large to
+        // try): bring in whom a partial one can, if that is more.
+        if let Some(waves) = attempt_partly(plane, angles, targets, &enabled, margin_mm) {
+            let mut after = angles.to_vec();
+            for (i, cells) in waves.iter().flatten() {
+                after[*i] = *cells.last().expect("a path has its end");
+            }
+            let arrived = |a: &[JointAngles]| enabled.iter().filter(|&&i| at_target(i, a)).count();
+            if arrived(&after) > arrived(angles) {
+                apply(&waves, paths, angles, &mut history, arrival_s, &mut report);
+            }
         }
         for &i in &seeds {
             if plane.robots[i].enabled && !at_target(i, angles) {
@@ -351,15 +363,7 @@ fn attempt(
     cluster: &[usize],
     margin_mm: f64,
 ) -> Option<Vec<Wave>> {
-    let g = &plane.geometry;
-    let deploy_aim: Vec<f64> = targets
-        .iter()
-        .zip(angles)
-        .map(|(t, a)| {
-            let covered = (180.0 - t.beta).abs() * g.alpha_speed_dps / g.beta_speed_dps;
-            t.alpha + (a.alpha - t.alpha).clamp(-covered, covered)
-        })
-        .collect();
+    let deploy_aim = deploy_aim(plane, angles, targets);
     let mut back = angles.to_vec();
     for &i in cluster {
         back[i] = targets[i];
@@ -368,25 +372,40 @@ fn attempt(
     let fold_aim: Vec<f64> = back.iter().map(|a| a.alpha).collect();
     let mut out = angles.to_vec();
     let fold = retract_retrying(plane, &mut out, cluster, &fold_aim, margin_mm)?;
-    // Between the two retracted states only alpha turns.
-    let mut turn = Vec::new();
-    loop {
-        let todo: Vec<usize> = cluster
-            .iter()
-            .copied()
-            .filter(|&i| (out[i].alpha - back[i].alpha).abs() > 1e-6)
-            .collect();
-        if todo.is_empty() {
-            break;
-        }
-        let moves = wave(plane, &out, &todo, |i| Goal::Exact(back[i]), margin_mm);
-        if moves.is_empty() {
-            return None;
-        }
-        for (i, cells) in &moves {
-            out[*i] = *cells.last().expect("a path has its end");
-        }
-        turn.push(moves);
+    join(plane, fold, &out, unfold, &back, cluster, margin_mm)
+}
+
+/// Where each robot's retraction from its target aims its first arm
+/// (degrees): towards the alpha it starts from, by as much as its second
+/// arm's travel covers in time.
+fn deploy_aim(plane: &FocalPlane, angles: &[JointAngles], targets: &[JointAngles]) -> Vec<f64> {
+    let g = &plane.geometry;
+    targets
+        .iter()
+        .zip(angles)
+        .map(|(t, a)| {
+            let covered = (180.0 - t.beta).abs() * g.alpha_speed_dps / g.beta_speed_dps;
+            t.alpha + (a.alpha - t.alpha).clamp(-covered, covered)
+        })
+        .collect()
+}
+
+/// The fold's waves (ending at `out`), the turns of `cluster` from `out`
+/// to where the retraction from the targets ends (`back`), and that
+/// retraction (`unfold`) played backwards. `None` when a turn finds no
+/// path.
+fn join(
+    plane: &FocalPlane,
+    fold: Vec<Wave>,
+    out: &[JointAngles],
+    unfold: Vec<Wave>,
+    back: &[JointAngles],
+    cluster: &[usize],
+    margin_mm: f64,
+) -> Option<Vec<Wave>> {
+    let (turn, stuck) = turns(plane, out, back, cluster, margin_mm);
+    if !stuck.is_empty() {
+        return None;
     }
     let mut waves = fold;
     waves.extend(turn);
@@ -399,6 +418,86 @@ fn attempt(
             .collect()
     }));
     Some(waves)
+}
+
+/// Waves turning the retracted robots of `cluster` from `out` to `back`
+/// (between two retracted states only alpha turns), and the robots that
+/// find no way.
+fn turns(
+    plane: &FocalPlane,
+    out: &[JointAngles],
+    back: &[JointAngles],
+    cluster: &[usize],
+    margin_mm: f64,
+) -> (Vec<Wave>, Vec<usize>) {
+    let mut now = out.to_vec();
+    let mut waves = Vec::new();
+    loop {
+        let todo: Vec<usize> = cluster
+            .iter()
+            .copied()
+            .filter(|&i| (now[i].alpha - back[i].alpha).abs() > 1e-6)
+            .collect();
+        let moves = wave(plane, &now, &todo, |i| Goal::Exact(back[i]), margin_mm);
+        if moves.is_empty() {
+            return (waves, todo);
+        }
+        for (i, cells) in &moves {
+            now[*i] = *cells.last().expect("a path has its end");
+        }
+        waves.push(moves);
+    }
+}
+
+/// As [`attempt`], for a cluster whose whole attempt fails: the robots
+/// that can retract both from their targets and from `angles` go
+/// through, the others stay where the fold leaves them and the deploy is
+/// planned around them (again, without whoever cannot retract then,
+/// until nobody drops out). `None` when nobody goes through.
+fn attempt_partly(
+    plane: &FocalPlane,
+    angles: &[JointAngles],
+    targets: &[JointAngles],
+    cluster: &[usize],
+    margin_mm: f64,
+) -> Option<Vec<Wave>> {
+    let deploy_aim = deploy_aim(plane, angles, targets);
+    let at_targets = |going: &[usize], world: &[JointAngles]| {
+        let mut back = world.to_vec();
+        for &i in going {
+            back[i] = targets[i];
+        }
+        back
+    };
+    let mut probe = at_targets(cluster, angles);
+    let _ = retract(plane, &mut probe, cluster, &deploy_aim, margin_mm);
+    let mut going: Vec<usize> = cluster
+        .iter()
+        .copied()
+        .filter(|&i| probe[i].beta == 180.0)
+        .collect();
+    let fold_aim: Vec<f64> = probe.iter().map(|a| a.alpha).collect();
+    let mut out = angles.to_vec();
+    let (fold, _) = retract(plane, &mut out, &going, &fold_aim, margin_mm);
+    going.retain(|&i| out[i].beta == 180.0);
+    loop {
+        if going.is_empty() {
+            return None;
+        }
+        let mut back = at_targets(&going, &out);
+        let (unfold, _) = retract(plane, &mut back, &going, &deploy_aim, margin_mm);
+        let before = going.len();
+        going.retain(|&i| back[i].beta == 180.0);
+        if going.len() < before {
+            continue;
+        }
+        // Whoever cannot turn stays folded where the fold left it.
+        let (_, stuck) = turns(plane, &out, &back, &going, margin_mm);
+        if stuck.is_empty() {
+            return join(plane, fold, &out, unfold, &back, &going, margin_mm);
+        }
+        going.retain(|i| !stuck.contains(i));
+    }
 }
 
 /// [`retract`], tried again with the robots in other (seeded, so
@@ -414,7 +513,7 @@ fn retract_retrying(
     let mut rng = ChaCha8Rng::seed_from_u64(0x5eed);
     for _ in 0..RETRACT_ORDERS {
         let mut trial = angles.to_vec();
-        if let Some(waves) = retract(plane, &mut trial, &order, aim, margin_mm) {
+        if let (waves, true) = retract(plane, &mut trial, &order, aim, margin_mm) {
             angles.copy_from_slice(&trial);
             return Some(waves);
         }
@@ -426,14 +525,15 @@ fn retract_retrying(
 /// Waves that bring every robot of `cluster` to beta 180 degrees from
 /// `angles` (updated), each turning its first arm towards `aim` (degrees,
 /// by robot) on the way where that pays, greedily: each wave moves every
-/// robot that finds a path. `None` when some robot cannot retract.
+/// robot that finds a path. With `false` when some robot cannot retract
+/// (the waves up to there, `angles` where they leave the robots).
 fn retract(
     plane: &FocalPlane,
     angles: &mut [JointAngles],
     cluster: &[usize],
     aim: &[f64],
     margin_mm: f64,
-) -> Option<Vec<Wave>> {
+) -> (Vec<Wave>, bool) {
     // The loop is a function of the cluster's angles: when they come back
     // to where they were, it would go round for ever (a neighbour making
     // way and turning back, 2000 waves until the limit on a 500-robot
@@ -454,10 +554,10 @@ fn retract(
             .filter(|&i| angles[i].beta != 180.0)
             .collect();
         if waves.len() > 20 + 4 * cluster.len() {
-            return None;
+            return (waves, false);
         }
         if todo.is_empty() {
-            return Some(waves);
+            return (waves, true);
         }
         let here: Vec<u64> = cluster
             .iter()
@@ -465,7 +565,7 @@ fn retract(
             .collect();
         if !seen.insert(here) {
             if plain {
-                return None;
+                return (waves, false);
             }
             plain = true;
             seen.clear();
@@ -523,7 +623,7 @@ fn retract(
                 None => {
                     let part = wave(plane, angles, &todo, |_| Goal::Partly, margin_mm);
                     if part.is_empty() {
-                        return None;
+                        return (waves, false);
                     }
                     part
                 }
