@@ -485,8 +485,25 @@ fn attempt_partly(
             return None;
         }
         let mut back = at_targets(&going, &out);
-        let (unfold, _) = retract(plane, &mut back, &going, &deploy_aim, margin_mm);
+        // A target too near a robot that stays is no start for the
+        // retraction (a search may leave a start inside the margin, and
+        // played backwards that would end in a collision).
+        let mut staying = vec![true; plane.len()];
+        for &i in &going {
+            staying[i] = false;
+        }
         let before = going.len();
+        going.retain(|&i| {
+            let here = plane.capsule(i, back[i]);
+            plane
+                .neighbours(i)
+                .iter()
+                .all(|&k| !staying[k] || here.clearance(&plane.capsule(k, back[k])) >= margin_mm)
+        });
+        if going.len() < before {
+            continue;
+        }
+        let (unfold, _) = retract(plane, &mut back, &going, &deploy_aim, margin_mm);
         going.retain(|&i| back[i].beta == 180.0);
         if going.len() < before {
             continue;
