@@ -20,7 +20,9 @@
 //! that reaches past it; so a robot whose fold disc another arm reaches into
 //! folds after that arm, a folded robot may turn to let an arm out
 //! ([`make_way`]), and a retraction that meets a dead end is tried again in
-//! other (seeded) orders. Each wave is safe by construction (cells keep a
+//! other (seeded) orders. Where no attempt brings a cluster in, a partial
+//! one ([`attempt_partly`]) brings in the robots that can go through.
+//! Each wave is safe by construction (cells keep a
 //! margin to everything standing still, steps near contact are checked in
 //! between, and nothing else in reach moves); the whole plan is verified
 //! independently anyway.
