@@ -162,8 +162,8 @@ pub(crate) fn resolve(
         // try): bring in whom a partial one can, if that is more.
         if let Some(waves) = attempt_partly(plane, angles, targets, &enabled, margin_mm) {
             let mut after = angles.to_vec();
-            for (i, cells) in waves.iter().flatten() {
-                after[*i] = *cells.last().expect("a path has its end");
+            for wave in &waves {
+                advance(&mut after, wave);
             }
             let arrived = |a: &[JointAngles]| enabled.iter().filter(|&&i| at_target(i, a)).count();
             if arrived(&after) > arrived(angles) {
@@ -235,9 +235,7 @@ fn straight_waves(
         if moves.is_empty() {
             break;
         }
-        for (i, cells) in &moves {
-            now[*i] = *cells.last().expect("a path has its end");
-        }
+        advance(&mut now, &moves);
         waves.push(moves);
     }
     waves
@@ -366,15 +364,21 @@ fn attempt(
     margin_mm: f64,
 ) -> Option<Vec<Wave>> {
     let deploy_aim = deploy_aim(plane, angles, targets);
-    let mut back = angles.to_vec();
-    for &i in cluster {
-        back[i] = targets[i];
-    }
+    let mut back = at_targets(angles, cluster, targets);
     let unfold = retract_retrying(plane, &mut back, cluster, &deploy_aim, margin_mm)?;
     let fold_aim: Vec<f64> = back.iter().map(|a| a.alpha).collect();
     let mut out = angles.to_vec();
     let fold = retract_retrying(plane, &mut out, cluster, &fold_aim, margin_mm)?;
     join(plane, fold, &out, unfold, &back, cluster, margin_mm)
+}
+
+/// `world` with the robots of `going` at their targets.
+fn at_targets(world: &[JointAngles], going: &[usize], targets: &[JointAngles]) -> Vec<JointAngles> {
+    let mut out = world.to_vec();
+    for &i in going {
+        out[i] = targets[i];
+    }
+    out
 }
 
 /// Where each robot's retraction from its target aims its first arm
@@ -444,9 +448,7 @@ fn turns(
         if moves.is_empty() {
             return (waves, todo);
         }
-        for (i, cells) in &moves {
-            now[*i] = *cells.last().expect("a path has its end");
-        }
+        advance(&mut now, &moves);
         waves.push(moves);
     }
 }
@@ -464,14 +466,7 @@ fn attempt_partly(
     margin_mm: f64,
 ) -> Option<Vec<Wave>> {
     let deploy_aim = deploy_aim(plane, angles, targets);
-    let at_targets = |going: &[usize], world: &[JointAngles]| {
-        let mut back = world.to_vec();
-        for &i in going {
-            back[i] = targets[i];
-        }
-        back
-    };
-    let mut probe = at_targets(cluster, angles);
+    let mut probe = at_targets(angles, cluster, targets);
     let _ = retract(plane, &mut probe, cluster, &deploy_aim, margin_mm);
     let mut going: Vec<usize> = cluster
         .iter()
@@ -486,7 +481,7 @@ fn attempt_partly(
         if going.is_empty() {
             return None;
         }
-        let mut back = at_targets(&going, &out);
+        let mut back = at_targets(&out, &going, targets);
         // A target too near a robot that stays is no start for the
         // retraction (a search may leave a start inside the margin, and
         // played backwards that would end in a collision).
@@ -648,10 +643,15 @@ fn retract(
                 }
             };
         }
-        for (i, cells) in &moves {
-            angles[*i] = *cells.last().expect("a path has its end");
-        }
+        advance(angles, &moves);
         waves.push(moves);
+    }
+}
+
+/// Puts each robot that moves in `wave` at the end of its path.
+fn advance(angles: &mut [JointAngles], wave: &Wave) {
+    for (i, cells) in wave {
+        angles[*i] = *cells.last().expect("a path has its end");
     }
 }
 
