@@ -820,3 +820,84 @@ fn fold_disc_mm(plane: &FocalPlane) -> f64 {
     let g = &plane.geometry;
     g.alpha_len_mm.max(g.collision_end_mm - g.alpha_len_mm) + 2.0 * g.collision_buffer_mm
 }
+
+#[cfg(test)]
+mod tests {
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    use super::*;
+    use crate::assignment::{AssignmentOptions, assign};
+    use crate::focal_plane::Configuration;
+    use crate::trajectory::Trajectory;
+    use crate::verify::{VerifyOptions, verify};
+    use crate::{Scenario, ScenarioSpec};
+
+    /// A partial attempt around a robot that stays at its start: the
+    /// robots whose targets it stands on do not go, others arrive, and
+    /// its waves, run one after the other, verify.
+    #[test]
+    fn a_partial_attempt_goes_round_a_robot_that_stays() {
+        let plane = FocalPlane::bench19();
+        let margin = 0.1;
+        let (mut cases, mut arrived) = (0, 0);
+        for seed in 0..8 {
+            let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
+            let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
+            let targets = a.final_configuration().angles;
+            let start = s.start.angles.clone();
+            let barred = |k: usize, j: usize| {
+                plane
+                    .capsule(j, targets[j])
+                    .clearance(&plane.capsule(k, start[k]))
+                    < margin
+            };
+            // The robot that stays: the one whose start bars most targets.
+            let bars = |k: usize| {
+                plane
+                    .neighbours(k)
+                    .iter()
+                    .filter(|&&j| barred(k, j))
+                    .count()
+            };
+            let k = (0..plane.len()).max_by_key(|&k| bars(k)).unwrap();
+            if bars(k) == 0 {
+                continue;
+            }
+            let cluster: Vec<usize> = (0..plane.len()).filter(|&i| i != k).collect();
+            let Some(waves) = attempt_partly(&plane, &start, &targets, &cluster, margin) else {
+                continue;
+            };
+            cases += 1;
+            let mut angles = start.clone();
+            let mut paths: Vec<RobotTrajectory> = (0..plane.len())
+                .map(|r| timing::timed_move(&plane, r, start[r], &[start[r]], 0.0))
+                .collect();
+            let mut t = 0.0_f64;
+            for wave in &waves {
+                let mut end = t;
+                for (i, cells) in wave {
+                    end = end.max(run_move(&plane, *i, cells, &mut paths, &mut angles, t));
+                }
+                t = end;
+            }
+            let at_target = |i: usize| {
+                (angles[i].alpha - targets[i].alpha).abs() < 0.01
+                    && (angles[i].beta - targets[i].beta).abs() < 0.01
+            };
+            assert_eq!(angles[k], start[k], "seed {seed}: robot {k} stays");
+            for &j in plane.neighbours(k) {
+                assert!(!(barred(k, j) && at_target(j)), "seed {seed}: robot {j}");
+            }
+            arrived += cluster.iter().filter(|&&i| at_target(i)).count();
+            let report = verify(
+                &plane,
+                &Configuration { angles: start },
+                &Trajectory { robots: paths },
+                &VerifyOptions::default(),
+            );
+            assert!(report.ok, "seed {seed}: {:?}", report.violations);
+        }
+        assert!(cases > 0 && arrived > 0, "{cases} cases, {arrived} arrived");
+    }
+}
