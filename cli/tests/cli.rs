@@ -171,7 +171,8 @@ fn plan_prints_the_fields_users_script_against_and_its_file_checks() {
         points[0][1].as_f64().unwrap(),
     );
     points.insert(1, serde_json::json!([t0 + 0.25, a0 + 90.0]));
-    if points.len() > 2 && points[2][0].as_f64().unwrap() <= t0 + 0.25 {
+    // Points it overtakes go (the path may start moving at once).
+    while points.len() > 2 && points[2][0].as_f64().unwrap() <= t0 + 0.25 {
         points.remove(2);
     }
     let tampered = dir.join("tampered.json");
