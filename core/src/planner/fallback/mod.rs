@@ -369,7 +369,8 @@ fn attempt(
     let fold_aim: Vec<f64> = back.iter().map(|a| a.alpha).collect();
     let mut out = angles.to_vec();
     let fold = retract_retrying(plane, &mut out, cluster, &fold_aim, margin_mm)?;
-    join(plane, fold, &out, unfold, &back, cluster, margin_mm)
+    let (turn, stuck) = turns(plane, &out, &back, cluster, margin_mm);
+    stuck.is_empty().then(|| join(fold, turn, unfold))
 }
 
 /// `world` with the robots of `going` at their targets.
@@ -396,23 +397,9 @@ fn deploy_aim(plane: &FocalPlane, angles: &[JointAngles], targets: &[JointAngles
         .collect()
 }
 
-/// The fold's waves (ending at `out`), the turns of `cluster` from `out`
-/// to where the retraction from the targets ends (`back`), and that
-/// retraction (`unfold`) played backwards. `None` when a turn finds no
-/// path.
-fn join(
-    plane: &FocalPlane,
-    fold: Vec<Wave>,
-    out: &[JointAngles],
-    unfold: Vec<Wave>,
-    back: &[JointAngles],
-    cluster: &[usize],
-    margin_mm: f64,
-) -> Option<Vec<Wave>> {
-    let (turn, stuck) = turns(plane, out, back, cluster, margin_mm);
-    if !stuck.is_empty() {
-        return None;
-    }
+/// The fold's waves, the turns, and the retraction from the targets
+/// (`unfold`) played backwards: the deploy.
+fn join(fold: Vec<Wave>, turn: Vec<Wave>, unfold: Vec<Wave>) -> Vec<Wave> {
     let mut waves = fold;
     waves.extend(turn);
     waves.extend(unfold.into_iter().rev().map(|wave| {
@@ -423,7 +410,7 @@ fn join(
             })
             .collect()
     }));
-    Some(waves)
+    waves
 }
 
 /// Waves turning the retracted robots of `cluster` from `out` to `back`
@@ -506,9 +493,9 @@ fn attempt_partly(
             continue;
         }
         // Whoever cannot turn stays folded where the fold left it.
-        let (_, stuck) = turns(plane, &out, &back, &going, margin_mm);
+        let (turn, stuck) = turns(plane, &out, &back, &going, margin_mm);
         if stuck.is_empty() {
-            return join(plane, fold, &out, unfold, &back, &going, margin_mm);
+            return Some(join(fold, turn, unfold));
         }
         going.retain(|i| !stuck.contains(i));
     }
