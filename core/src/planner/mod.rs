@@ -512,7 +512,7 @@ fn fall_back(
     }
     let outcomes = field.outcomes.clone();
     let first = from_field(field);
-    if complete(&first) || !fallback::fits_one_cluster(plane) {
+    if complete(&first) {
         return first;
     }
     better(first, from_start(&outcomes))

@@ -283,11 +283,14 @@ fn schedule(
 /// Whether the fallback should start from the start configuration rather
 /// than from where the field left the robots `short`: when the clusters it
 /// would fold (the robots short and every robot that can touch one) hold
-/// at least half of the working robots, and all of these fit in one
-/// cluster. Then the field's motion is mostly folded away again, and
-/// dropping it saves its time (`docs/algorithm.md`: 100 bench scenarios,
-/// mean coordination 45.2 s with this rule, 47.7 s when the clusters must
-/// hold every robot, 78.8 s never).
+/// at least half of the working robots. Then the field's motion is mostly
+/// folded away again, and dropping it saves its time (`docs/algorithm.md`:
+/// 100 bench scenarios, mean coordination 45.2 s with this rule, 47.7 s
+/// when the clusters must hold every robot, 78.8 s never). A plane beyond
+/// one cluster gets a partial attempt from there ([`attempt_partly`]):
+/// from a configuration drawn like the targets rather than one the field
+/// jammed, more robots can retract (`csa plan --layout hex:5000 --seed 0`:
+/// 4992 of 5000 arrive against 4899 from where the field stopped).
 pub(crate) fn from_start_pays(plane: &FocalPlane, short: &[bool]) -> bool {
     let working = plane.robots.iter().filter(|r| r.enabled).count();
     let folded = ring(plane, short)
@@ -295,14 +298,7 @@ pub(crate) fn from_start_pays(plane: &FocalPlane, short: &[bool]) -> bool {
         .zip(&plane.robots)
         .filter(|(m, r)| **m && r.enabled)
         .count();
-    fits_one_cluster(plane) && 2 * folded >= working
-}
-
-/// Whether all the working robots fit in one cluster: from the start
-/// configuration every robot is short, so the fallback from there can only
-/// fold them as one cluster.
-pub(crate) fn fits_one_cluster(plane: &FocalPlane) -> bool {
-    plane.robots.iter().filter(|r| r.enabled).count() <= MAX_CLUSTER
+    2 * folded >= working
 }
 
 /// The robots marked and every robot that can touch one of them.
@@ -454,7 +450,14 @@ fn attempt_partly(
 ) -> Option<Vec<Wave>> {
     let deploy_aim = deploy_aim(plane, angles, targets);
     let mut probe = at_targets(angles, cluster, targets);
-    let _ = retract(plane, &mut probe, cluster, &deploy_aim, margin_mm);
+    let _ = retract(
+        plane,
+        &mut probe,
+        cluster,
+        &deploy_aim,
+        margin_mm,
+        Scope::AsMany,
+    );
     let mut going: Vec<usize> = cluster
         .iter()
         .copied()
@@ -462,7 +465,7 @@ fn attempt_partly(
         .collect();
     let fold_aim: Vec<f64> = probe.iter().map(|a| a.alpha).collect();
     let mut out = angles.to_vec();
-    let (fold, _) = retract(plane, &mut out, &going, &fold_aim, margin_mm);
+    let (fold, _) = retract(plane, &mut out, &going, &fold_aim, margin_mm, Scope::AsMany);
     going.retain(|&i| out[i].beta == 180.0);
     loop {
         if going.is_empty() {
@@ -487,7 +490,14 @@ fn attempt_partly(
         if going.len() < before {
             continue;
         }
-        let (unfold, _) = retract(plane, &mut back, &going, &deploy_aim, margin_mm);
+        let (unfold, _) = retract(
+            plane,
+            &mut back,
+            &going,
+            &deploy_aim,
+            margin_mm,
+            Scope::AsMany,
+        );
         going.retain(|&i| back[i].beta == 180.0);
         if going.len() < before {
             continue;
@@ -499,6 +509,17 @@ fn attempt_partly(
         }
         going.retain(|i| !stuck.contains(i));
     }
+}
+
+/// What a retraction is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Scope {
+    /// Every robot of the cluster, or the attempt fails: it stops at the
+    /// first sign of a dead end (and another order is tried).
+    Whole,
+    /// As many robots as it can (a partial attempt): it goes on while
+    /// anybody can move.
+    AsMany,
 }
 
 /// [`retract`], tried again with the robots in other (seeded, so
@@ -514,7 +535,7 @@ fn retract_retrying(
     let mut rng = ChaCha8Rng::seed_from_u64(0x5eed);
     for _ in 0..RETRACT_ORDERS {
         let mut trial = angles.to_vec();
-        if let (waves, true) = retract(plane, &mut trial, &order, aim, margin_mm) {
+        if let (waves, true) = retract(plane, &mut trial, &order, aim, margin_mm, Scope::Whole) {
             angles.copy_from_slice(&trial);
             return Some(waves);
         }
@@ -534,6 +555,7 @@ fn retract(
     cluster: &[usize],
     aim: &[f64],
     margin_mm: f64,
+    scope: Scope,
 ) -> (Vec<Wave>, bool) {
     // The loop is a function of the cluster's angles: when they come back
     // to where they were, it would go round for ever (a neighbour making
@@ -543,6 +565,10 @@ fn retract(
     // a robot back into the room just made); the second, this order fails.
     let mut seen = std::collections::HashSet::new();
     let mut plain = false;
+    // The robot the last make-way move was for, and those it no longer
+    // serves.
+    let mut served = None;
+    let mut banned = vec![false; plane.len()];
     let mut waves = Vec::new();
     let mut in_cluster = vec![false; plane.len()];
     for &i in cluster {
@@ -565,10 +591,15 @@ fn retract(
             .flat_map(|&i| [angles[i].alpha.to_bits(), angles[i].beta.to_bits()])
             .collect();
         if !seen.insert(here) {
-            if plain {
-                return (waves, false);
+            match (plain, scope, served) {
+                (false, _, _) => plain = true,
+                // A robot that neighbours keep making way for in vain
+                // would keep the others waiting for ever: make-way moves
+                // skip it from now on.
+                (true, Scope::AsMany, Some(i)) => banned[i] = true,
+                (true, _, _) => return (waves, false),
             }
-            plain = true;
+            served = None;
             seen.clear();
         }
         let fold = |i: usize| {
@@ -607,15 +638,19 @@ fn retract(
             moves = wave(plane, angles, &todo, fold, margin_mm);
         }
         if moves.is_empty() {
+            let servable: Vec<usize> = todo.iter().copied().filter(|&i| !banned[i]).collect();
             moves = match make_way(
                 plane,
                 angles,
-                &todo,
+                &servable,
                 &in_cluster,
                 margin_mm,
                 MAKE_WAY_SEARCHES,
             ) {
-                Some(aside) => aside,
+                Some((i, aside)) => {
+                    served = Some(i);
+                    aside
+                }
                 // No neighbour can step aside either (two arms barring
                 // each other's retraction, bench-like pairs on a 500-robot
                 // plane): those that can retract part way do, each beta a
@@ -682,7 +717,7 @@ fn make_way(
     cluster: &[bool],
     margin_mm: f64,
     budget: usize,
-) -> Option<Wave> {
+) -> Option<(usize, Wave)> {
     let g = &plane.geometry;
     let reach = fold_disc_mm(plane) + margin_mm + g.collision_end_mm;
     // Candidate moves (degrees), nearest first.
@@ -736,7 +771,7 @@ fn make_way(
                     continue;
                 }
                 if let Some(path) = search(plane, j, angles, Goal::Exact(goal), margin_mm) {
-                    return Some(vec![(j, path)]);
+                    return Some((i, vec![(j, path)]));
                 }
             }
         }
