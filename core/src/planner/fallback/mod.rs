@@ -568,6 +568,7 @@ fn retract(
     // The robot the last make-way move was for, and those it no longer
     // serves.
     let mut served = None;
+    let mut first = None;
     let mut banned = vec![false; plane.len()];
     let mut waves = Vec::new();
     let mut in_cluster = vec![false; plane.len()];
@@ -626,7 +627,15 @@ fn retract(
                 })
             })
             .collect();
-        let mut moves = wave(plane, angles, &free_disc, fold, margin_mm);
+        // The robot a neighbour just made way for goes first: otherwise
+        // the neighbour may take the room back before it moves.
+        let mut moves = match first.take() {
+            Some(i) if todo.contains(&i) => wave(plane, angles, &[i], fold, margin_mm),
+            _ => Vec::new(),
+        };
+        if moves.is_empty() {
+            moves = wave(plane, angles, &free_disc, fold, margin_mm);
+        }
         // Nobody free to go: one robot folds across an arm that reaches
         // into its disc, provided that arm can still retract afterwards.
         if moves.is_empty() {
@@ -639,16 +648,15 @@ fn retract(
         }
         if moves.is_empty() {
             let servable: Vec<usize> = todo.iter().copied().filter(|&i| !banned[i]).collect();
-            moves = match make_way(
-                plane,
-                angles,
-                &servable,
-                &in_cluster,
-                margin_mm,
-                MAKE_WAY_SEARCHES,
-            ) {
+            // Nearby poses first, then farther ones for neighbours that are
+            // not folded (two unfolded arms barring each other: one goes
+            // well out of the other's way).
+            let aside = make_way(plane, angles, &servable, &in_cluster, margin_mm, false)
+                .or_else(|| make_way(plane, angles, &servable, &in_cluster, margin_mm, true));
+            moves = match aside {
                 Some((i, aside)) => {
                     served = Some(i);
+                    first = Some(i);
                     aside
                 }
                 // No neighbour can step aside either (two arms barring
@@ -707,35 +715,39 @@ fn fold_across(
 }
 
 /// When no robot of `stuck` can retract: a neighbour in `cluster` moves to
-/// a nearby pose (its arms turned, folded or not) from where it no longer
-/// bars one of them; the nearest such pose found, `None` if there
-/// is none within the search budget.
+/// a nearby pose (its arms turned by up to 120 and 60 degrees, folded or
+/// not) from where it no longer bars one of them; the nearest such pose
+/// found, `None` if there is none within [`MAKE_WAY_SEARCHES`]. With the
+/// stuck robot it is for. `wide`: poses up to 180 degrees away, and only
+/// for neighbours that are not folded.
 fn make_way(
     plane: &FocalPlane,
     angles: &[JointAngles],
     stuck: &[usize],
     cluster: &[bool],
     margin_mm: f64,
-    budget: usize,
+    wide: bool,
 ) -> Option<(usize, Wave)> {
     let g = &plane.geometry;
     let reach = fold_disc_mm(plane) + margin_mm + g.collision_end_mm;
     // Candidate moves (degrees), nearest first.
     let mut offsets: Vec<(f64, f64)> = Vec::new();
-    for da in (-6..=6).map(|k| f64::from(k) * 20.0) {
-        for db in (-3..=3).map(|k| f64::from(k) * 20.0) {
+    let (na, nb, step) = if wide { (12, 12, 15.0) } else { (6, 3, 20.0) };
+    for da in (-na..=na).map(|k| f64::from(k) * step) {
+        for db in (-nb..=nb).map(|k| f64::from(k) * step) {
             if da != 0.0 || db != 0.0 {
                 offsets.push((da, db));
             }
         }
     }
     offsets.sort_by(|x, y| (x.0.abs() + x.1.abs()).total_cmp(&(y.0.abs() + y.1.abs())));
-    let mut budget = budget;
+    let mut budget = MAKE_WAY_SEARCHES;
     let mut trial = angles.to_vec();
     for &i in stuck {
         let arm = plane.capsule(i, angles[i]).segment;
         for &j in plane.neighbours(i) {
             if !cluster[j]
+                || (wide && angles[j].beta == 180.0)
                 || point_segment_distance(plane.robots[j].base, arm) > reach
                 || !reachable_without(plane, i, angles, Goal::Retracted, margin_mm, j)
             {
