@@ -36,6 +36,7 @@ use crate::focal_plane::FocalPlane;
 use crate::robot::JointAngles;
 use crate::trajectory::RobotTrajectory;
 
+mod pair;
 mod search;
 mod sweep;
 mod timing;
@@ -667,7 +668,16 @@ fn retract(
                 None => {
                     let part = wave(plane, angles, &todo, |_| Goal::Partly, margin_mm);
                     if part.is_empty() {
-                        return (waves, false);
+                        // Two arms each in the other's way: a search over
+                        // both at once.
+                        let Some(pair) = barring_pair(plane, angles, &todo, margin_mm) else {
+                            return (waves, false);
+                        };
+                        for wave in pair {
+                            advance(angles, &wave);
+                            waves.push(wave);
+                        }
+                        continue;
                     }
                     part
                 }
@@ -676,6 +686,23 @@ fn retract(
         advance(angles, &moves);
         waves.push(moves);
     }
+}
+
+/// The waves of the first pair of neighbours of `todo` that retract
+/// together ([`pair::retract_pair`]).
+fn barring_pair(
+    plane: &FocalPlane,
+    angles: &[JointAngles],
+    todo: &[usize],
+    margin_mm: f64,
+) -> Option<Vec<Wave>> {
+    todo.iter().find_map(|&i| {
+        plane
+            .neighbours(i)
+            .iter()
+            .filter(|&&j| j > i && todo.contains(&j))
+            .find_map(|&j| pair::retract_pair(plane, angles, i, j, margin_mm))
+    })
 }
 
 /// Puts each robot that moves in `wave` at the end of its path.
@@ -933,5 +960,78 @@ mod tests {
             assert!(report.ok, "seed {seed}: {:?}", report.violations);
         }
         assert!(cases > 0 && arrived > 0, "{cases} cases, {arrived} arrived");
+    }
+
+    /// Where a retraction of the whole `hex:5000` plane from its targets
+    /// (seed 0) came to a dead end: robots 3945 and 4166 unfolded, each
+    /// the only robot in the other's way, among folded neighbours.
+    const BARRING_PAIR: [(usize, f64, f64); 24] = [
+        (3521, 153.21060573348288, 180.0),
+        (3522, 45.7547814727596, 180.0),
+        (3523, 311.0372496077371, 180.0),
+        (3729, 185.45793830467125, 180.0),
+        (3730, 300.0318164404343, 180.0),
+        (3731, 123.38142593395438, 180.0),
+        (3732, 225.15023902487346, 180.0),
+        (3943, 222.51759627334576, 180.0),
+        (3944, 184.43025814588842, 180.0),
+        (3945, 359.45507084830535, 285.2648350975052),
+        (3946, 254.92412580504515, 180.0),
+        (3947, 248.0017033560962, 180.0),
+        (4164, 328.11948814202304, 180.0),
+        (4165, 0.05230990270640845, 180.0),
+        (4166, 128.04643965428914, 57.85281803229081),
+        (4167, 195.1977746686603, 180.0),
+        (4168, 56.125455389640365, 180.0),
+        (4391, 133.20009649732626, 180.0),
+        (4392, 354.9372672159763, 180.0),
+        (4393, 171.24014617256393, 180.0),
+        (4394, 46.90855394974248, 180.0),
+        (4624, 59.04675341276415, 180.0),
+        (4625, 136.12086851203824, 180.0),
+        (4626, 120.57692552336886, 180.0),
+    ];
+
+    /// The pair retracts: making way for one of the two used to hand the
+    /// room back before it moved (a cycle), and the nearby poses alone did
+    /// not free it. The waves, run one after the other, verify.
+    #[test]
+    fn two_arms_barring_each_other_retract() {
+        let layout = crate::layout::Layout::named("hex:5000").unwrap().unwrap();
+        let plane = FocalPlane::new(&layout, crate::robot::RobotGeometry::paper_bench());
+        let mut angles = vec![JointAngles::new(0.0, 180.0); plane.len()];
+        for &(i, alpha, beta) in &BARRING_PAIR {
+            angles[i] = JointAngles::new(alpha, beta);
+        }
+        let start = angles.clone();
+        let cluster: Vec<usize> = BARRING_PAIR.iter().map(|f| f.0).collect();
+        let aim: Vec<f64> = angles.iter().map(|a| a.alpha).collect();
+        forget();
+        let (waves, done) = retract(&plane, &mut angles, &cluster, &aim, 0.1, Scope::AsMany);
+        forget();
+        assert!(
+            done,
+            "3945 at {:?}, 4166 at {:?}",
+            angles[3945], angles[4166]
+        );
+        let mut now = start.clone();
+        let mut paths: Vec<RobotTrajectory> = (0..plane.len())
+            .map(|r| timing::timed_move(&plane, r, start[r], &[start[r]], 0.0))
+            .collect();
+        let mut t = 0.0_f64;
+        for wave in &waves {
+            let mut end = t;
+            for (i, cells) in wave {
+                end = end.max(run_move(&plane, *i, cells, &mut paths, &mut now, t));
+            }
+            t = end;
+        }
+        let report = verify(
+            &plane,
+            &Configuration { angles: start },
+            &Trajectory { robots: paths },
+            &VerifyOptions::default(),
+        );
+        assert!(report.ok, "{:?}", report.violations);
     }
 }

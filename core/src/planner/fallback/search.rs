@@ -23,7 +23,7 @@ use crate::robot::JointAngles;
 pub(super) const GRID_DEG: f64 = 1.0;
 
 /// The eight steps from a cell to its neighbours (alpha, beta).
-const STEPS: [(i64, i64); 8] = [
+pub(super) const STEPS: [(i64, i64); 8] = [
     (1, 0),
     (-1, 0),
     (0, 1),
@@ -35,7 +35,7 @@ const STEPS: [(i64, i64); 8] = [
 ];
 
 /// Grid steps with an end closer than this (mm) are checked in between.
-const EDGE_CHECK_MM: f64 = 0.7;
+pub(super) const EDGE_CHECK_MM: f64 = 0.7;
 
 /// A path's cost is its time at full speed plus this (s) per degree of
 /// joint travel: where one joint sets the pace, the other's moves cost no
@@ -566,7 +566,7 @@ std::thread_local! {
 }
 
 /// The grid steps from `from` to the joint's limits: (lowest, highest).
-fn steps(from: f64, min: f64, max: f64) -> (i64, i64) {
+pub(super) fn steps(from: f64, min: f64, max: f64) -> (i64, i64) {
     (
         -((from - min) / GRID_DEG + 1e-9).floor() as i64,
         ((max - from) / GRID_DEG + 1e-9).floor() as i64,
