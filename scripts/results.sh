@@ -5,7 +5,8 @@
 # Scenarios per case (environment): BENCH19_TRIALS (1000),
 # POPULATIONS_TRIALS (1000, condition only), COORDINATION_TRIALS (100),
 # DISTRIBUTIONS_TRIALS (100), HEX500_TRIALS (100: the bench suite on a
-# 500-robot plane, seconds per plan), FIELD19_TRIALS and FIELD500_TRIALS
+# 500-robot plane, seconds per plan), HEX1000_TRIALS (10), HEX3000_TRIALS
+# (5) and HEX5000_TRIALS (5: a minute or two per plan), FIELD19_TRIALS and FIELD500_TRIALS
 # (1000 each: the field alone, no fallback, for the confusion matrix of
 # the completeness condition); THREADS (0: every core). SUITES limits the
 # suites run (default all); a suite not run keeps its last report.
@@ -20,7 +21,7 @@ mkdir -p "$out"
 run() {
   local name=$1 suite=$2 trials=$3
   shift 3
-  case " ${SUITES:-bench19 populations coordination distributions hex500 field19 field500} " in
+  case " ${SUITES:-bench19 populations coordination distributions hex500 hex1000 hex3000 hex5000 field19 field500} " in
     *" $name "*) ;;
     *) return 0 ;;
   esac
@@ -33,6 +34,9 @@ run populations populations "${POPULATIONS_TRIALS:-1000}" --mode condition
 run coordination coordination "${COORDINATION_TRIALS:-100}"
 run distributions distributions "${DISTRIBUTIONS_TRIALS:-100}"
 run hex500 bench19 "${HEX500_TRIALS:-100}" --layout hex:500
+run hex1000 bench19 "${HEX1000_TRIALS:-10}" --layout hex:1000
+run hex3000 bench19 "${HEX3000_TRIALS:-5}" --layout hex:3000
+run hex5000 bench19 "${HEX5000_TRIALS:-5}" --layout hex:5000
 run field19 bench19 "${FIELD19_TRIALS:-1000}" --mode field
 run field500 bench19 "${FIELD500_TRIALS:-1000}" --mode field --layout hex:500
 
@@ -53,7 +57,7 @@ bivariate normal) targets, optimal assignment, the paper-bench geometry
 (22.4 mm pitch, 7.4 + 15 mm arms, 2 mm collision buffer), default
 `CapfParams`. How the condition and the fallback work: `docs/algorithm.md`.
 HEAD
-  for suite in bench19 field19 field500 populations coordination distributions hex500; do
+  for suite in bench19 field19 field500 populations coordination distributions hex500 hex1000 hex3000 hex5000; do
     [ -f "$out/$suite/README.md" ] || continue
     echo
     sed -e 's/^## /### /' -e 's/^# /## /' \
