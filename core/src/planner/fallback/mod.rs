@@ -894,6 +894,28 @@ mod tests {
     use crate::verify::{VerifyOptions, verify};
     use crate::{Scenario, ScenarioSpec};
 
+    /// The waves from `start`, each starting when the one before has
+    /// ended: where the robots end, and their paths.
+    fn run_one_after_another(
+        plane: &FocalPlane,
+        start: &[JointAngles],
+        waves: &[Wave],
+    ) -> (Vec<JointAngles>, Vec<RobotTrajectory>) {
+        let mut angles = start.to_vec();
+        let mut paths: Vec<RobotTrajectory> = (0..plane.len())
+            .map(|r| timing::timed_move(plane, r, start[r], &[start[r]], 0.0))
+            .collect();
+        let mut t = 0.0_f64;
+        for wave in waves {
+            let mut end = t;
+            for (i, cells) in wave {
+                end = end.max(run_move(plane, *i, cells, &mut paths, &mut angles, t));
+            }
+            t = end;
+        }
+        (angles, paths)
+    }
+
     /// A partial attempt around a robot that stays at its start: the
     /// robots whose targets it stands on do not go, others arrive, and
     /// its waves, run one after the other, verify.
@@ -930,18 +952,7 @@ mod tests {
                 continue;
             };
             cases += 1;
-            let mut angles = start.clone();
-            let mut paths: Vec<RobotTrajectory> = (0..plane.len())
-                .map(|r| timing::timed_move(&plane, r, start[r], &[start[r]], 0.0))
-                .collect();
-            let mut t = 0.0_f64;
-            for wave in &waves {
-                let mut end = t;
-                for (i, cells) in wave {
-                    end = end.max(run_move(&plane, *i, cells, &mut paths, &mut angles, t));
-                }
-                t = end;
-            }
+            let (angles, paths) = run_one_after_another(&plane, &start, &waves);
             let at_target = |i: usize| {
                 (angles[i].alpha - targets[i].alpha).abs() < 0.01
                     && (angles[i].beta - targets[i].beta).abs() < 0.01
@@ -1014,18 +1025,7 @@ mod tests {
             "3945 at {:?}, 4166 at {:?}",
             angles[3945], angles[4166]
         );
-        let mut now = start.clone();
-        let mut paths: Vec<RobotTrajectory> = (0..plane.len())
-            .map(|r| timing::timed_move(&plane, r, start[r], &[start[r]], 0.0))
-            .collect();
-        let mut t = 0.0_f64;
-        for wave in &waves {
-            let mut end = t;
-            for (i, cells) in wave {
-                end = end.max(run_move(&plane, *i, cells, &mut paths, &mut now, t));
-            }
-            t = end;
-        }
+        let (_, paths) = run_one_after_another(&plane, &start, &waves);
         let report = verify(
             &plane,
             &Configuration { angles: start },

@@ -17,7 +17,7 @@ use crate::focal_plane::FocalPlane;
 use crate::robot::JointAngles;
 
 use super::Wave;
-use super::search::{EDGE_CHECK_MM, GRID_DEG, STEPS, steps};
+use super::search::{GRID_DEG, STEPS, step_clear, steps};
 
 /// The most joint states a pair search expands before it gives up.
 const MAX_EXPANDED: usize = 200_000;
@@ -90,15 +90,7 @@ pub(super) fn retract_pair(
     // Whether robot r may step from `p` to `q` (clearances `cp`, `cq`),
     // the other standing at `other`.
     let edge_free = |r: usize, p: JointAngles, q: JointAngles, cp: f64, cq: f64, other| {
-        cp.min(cq) >= EDGE_CHECK_MM
-            || (1..4).all(|k| {
-                let s = f64::from(k) / 4.0;
-                let m = JointAngles::new(
-                    p.alpha + s * (q.alpha - p.alpha),
-                    p.beta + s * (q.beta - p.beta),
-                );
-                clearance(r, m, other) >= margin_mm.min(cp).min(cq)
-            })
+        step_clear(p, q, cp, cq, margin_mm, |m| clearance(r, m, other))
     };
     let step_s = (GRID_DEG / g.alpha_speed_dps).max(GRID_DEG / g.beta_speed_dps);
     // Weighted A*: the search wants a way, not the shortest; the plain

@@ -35,7 +35,7 @@ pub(super) const STEPS: [(i64, i64); 8] = [
 ];
 
 /// Grid steps with an end closer than this (mm) are checked in between.
-pub(super) const EDGE_CHECK_MM: f64 = 0.7;
+const EDGE_CHECK_MM: f64 = 0.7;
 
 /// A path's cost is its time at full speed plus this (s) per degree of
 /// joint travel: where one joint sets the pace, the other's moves cost no
@@ -245,18 +245,8 @@ fn search_uncached(
     };
     let clearance = |a: JointAngles| clearance_of(plane.capsule(i, a));
     let cell_clearance = |ka: i64, kb: i64| clearance_of(capsule_at(ka as f64, kb as f64));
-    // Between two cells an arm point moves up to 0.65 mm: near contact the
-    // step is checked at its quarter points too.
     let edge_free = |a: JointAngles, b: JointAngles, ca: f64, cb: f64| {
-        ca.min(cb) >= EDGE_CHECK_MM
-            || (1..4).all(|k| {
-                let s = f64::from(k) / 4.0;
-                let p = JointAngles::new(
-                    a.alpha + s * (b.alpha - a.alpha),
-                    a.beta + s * (b.beta - a.beta),
-                );
-                clearance(p) >= margin_mm.min(ca).min(cb)
-            })
+        step_clear(a, b, ca, cb, margin_mm, clearance)
     };
     // The cost of going straight from `a` to `b` (s): the slower joint
     // at full speed, plus the travel.
@@ -571,6 +561,30 @@ pub(super) fn steps(from: f64, min: f64, max: f64) -> (i64, i64) {
         -((from - min) / GRID_DEG + 1e-9).floor() as i64,
         ((max - from) / GRID_DEG + 1e-9).floor() as i64,
     )
+}
+
+/// Whether a grid step from `a` to `b` (their clearances `ca`, `cb`, mm)
+/// keeps clear: between two cells an arm point moves up to 0.65 mm, so
+/// near contact (an end closer than [`EDGE_CHECK_MM`]) the step's quarter
+/// points must keep `margin_mm`, or the smaller end clearance if less (a
+/// start inside the margin may only be left).
+pub(super) fn step_clear(
+    a: JointAngles,
+    b: JointAngles,
+    ca: f64,
+    cb: f64,
+    margin_mm: f64,
+    clearance: impl Fn(JointAngles) -> f64,
+) -> bool {
+    ca.min(cb) >= EDGE_CHECK_MM
+        || (1..4).all(|k| {
+            let s = f64::from(k) / 4.0;
+            let p = JointAngles::new(
+                a.alpha + s * (b.alpha - a.alpha),
+                a.beta + s * (b.beta - a.beta),
+            );
+            clearance(p) >= margin_mm.min(ca).min(cb)
+        })
 }
 
 /// A cell's priority for the heap: its estimated total cost `f` (s), ties
