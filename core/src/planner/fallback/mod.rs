@@ -161,24 +161,34 @@ pub(crate) fn resolve(
         }
         // No attempt brings the whole cluster in (or it is too large to
         // try): bring in whom a partial one can, if that is more.
-        if let Some(waves) = attempt_partly(plane, angles, targets, &enabled, margin_mm) {
-            let mut after = angles.to_vec();
-            for wave in &waves {
-                advance(&mut after, wave);
-            }
-            let arrived = |a: &[JointAngles]| enabled.iter().filter(|&&i| at_target(i, a)).count();
-            if arrived(&after) > arrived(angles) {
-                apply(&waves, paths, angles, &mut history, arrival_s, &mut report);
+        let partial = attempt_partly(plane, angles, targets, &enabled, margin_mm);
+        let mut why = vec![None; n];
+        let mut after = angles.to_vec();
+        for wave in &partial.waves {
+            advance(&mut after, wave);
+        }
+        let arrived = |a: &[JointAngles]| enabled.iter().filter(|&&i| at_target(i, a)).count();
+        if arrived(&after) > arrived(angles) {
+            apply(
+                &partial.waves,
+                paths,
+                angles,
+                &mut history,
+                arrival_s,
+                &mut report,
+            );
+            for (i, reason) in partial.left_out {
+                why[i] = Some(reason);
             }
         }
         for &i in &seeds {
             if plane.robots[i].enabled && !at_target(i, angles) {
-                report.unresolved.push((
-                    i,
+                let reason = why[i].take().unwrap_or_else(|| {
                     "deadlocked, and no collision-free way to its target was found \
                      with the robots around it folded and redeployed"
-                        .to_string(),
-                ));
+                        .to_string()
+                });
+                report.unresolved.push((i, reason));
             }
         }
     }
@@ -437,18 +447,39 @@ fn turns(
     }
 }
 
+/// What a partial attempt brings in: its waves (none when nobody goes
+/// through), and why each robot of the cluster left out stays.
+struct Partial {
+    waves: Vec<Wave>,
+    left_out: Vec<(usize, String)>,
+}
+
 /// As [`attempt`], for a cluster whose whole attempt fails: the robots
 /// that can retract both from their targets and from `angles` go
 /// through, the others stay where the fold leaves them and the deploy is
 /// planned around them (again, without whoever cannot retract then,
-/// until nobody drops out). `None` when nobody goes through.
+/// until nobody drops out).
 fn attempt_partly(
     plane: &FocalPlane,
     angles: &[JointAngles],
     targets: &[JointAngles],
     cluster: &[usize],
     margin_mm: f64,
-) -> Option<Vec<Wave>> {
+) -> Partial {
+    let mut left_out = Vec::new();
+    // Keeps the robots of `going` for which `keep` holds, and says why
+    // the others stay; whether any did.
+    let mut drop = |going: &mut Vec<usize>, keep: &dyn Fn(usize) -> Result<(), String>| {
+        let before = going.len();
+        going.retain(|&i| match keep(i) {
+            Ok(()) => true,
+            Err(why) => {
+                left_out.push((i, why));
+                false
+            }
+        });
+        going.len() < before
+    };
     let deploy_aim = deploy_aim(plane, angles, targets);
     let mut probe = at_targets(angles, cluster, targets);
     let _ = retract(
@@ -459,18 +490,27 @@ fn attempt_partly(
         margin_mm,
         Scope::AsMany,
     );
-    let mut going: Vec<usize> = cluster
-        .iter()
-        .copied()
-        .filter(|&i| probe[i].beta == 180.0)
-        .collect();
+    let mut going = cluster.to_vec();
+    drop(&mut going, &|i| {
+        (probe[i].beta == 180.0).then_some(()).ok_or_else(|| {
+            "no way found to retract from its target with the robots around it at theirs"
+                .to_string()
+        })
+    });
     let fold_aim: Vec<f64> = probe.iter().map(|a| a.alpha).collect();
     let mut out = angles.to_vec();
     let (fold, _) = retract(plane, &mut out, &going, &fold_aim, margin_mm, Scope::AsMany);
-    going.retain(|&i| out[i].beta == 180.0);
+    drop(&mut going, &|i| {
+        (out[i].beta == 180.0)
+            .then_some(())
+            .ok_or_else(|| "no way found to retract from where it stands".to_string())
+    });
     loop {
         if going.is_empty() {
-            return None;
+            return Partial {
+                waves: Vec::new(),
+                left_out,
+            };
         }
         let mut back = at_targets(&out, &going, targets);
         // A target too near a robot that stays is no start for the
@@ -480,15 +520,20 @@ fn attempt_partly(
         for &i in &going {
             staying[i] = false;
         }
-        let before = going.len();
-        going.retain(|&i| {
-            let here = plane.capsule(i, back[i]);
-            plane
-                .neighbours(i)
-                .iter()
-                .all(|&k| !staying[k] || here.clearance(&plane.capsule(k, back[k])) >= margin_mm)
-        });
-        if going.len() < before {
+        let near_staying =
+            |i: usize| {
+                let here = plane.capsule(i, back[i]);
+                match plane.neighbours(i).iter().find(|&&k| {
+                    staying[k] && here.clearance(&plane.capsule(k, back[k])) < margin_mm
+                }) {
+                    Some(&k) => Err(format!(
+                        "its target is within {margin_mm} mm of robot {}, which stays where it is",
+                        plane.robots[k].id
+                    )),
+                    None => Ok(()),
+                }
+            };
+        if drop(&mut going, &near_staying) {
             continue;
         }
         let (unfold, _) = retract(
@@ -499,16 +544,27 @@ fn attempt_partly(
             margin_mm,
             Scope::AsMany,
         );
-        going.retain(|&i| back[i].beta == 180.0);
-        if going.len() < before {
+        let retracted = |i: usize| {
+            (back[i].beta == 180.0).then_some(()).ok_or_else(|| {
+                "no way found to retract from its target around the robots that stay".to_string()
+            })
+        };
+        if drop(&mut going, &retracted) {
             continue;
         }
         // Whoever cannot turn stays folded where the fold left it.
         let (turn, stuck) = turns(plane, &out, &back, &going, margin_mm);
         if stuck.is_empty() {
-            return Some(join(fold, turn, unfold));
+            return Partial {
+                waves: join(fold, turn, unfold),
+                left_out,
+            };
         }
-        going.retain(|i| !stuck.contains(i));
+        drop(&mut going, &|i| {
+            (!stuck.contains(&i)).then_some(()).ok_or_else(|| {
+                "no way found to turn, folded, to where its deploy starts".to_string()
+            })
+        });
     }
 }
 
@@ -917,8 +973,9 @@ mod tests {
     }
 
     /// A partial attempt around a robot that stays at its start: the
-    /// robots whose targets it stands on do not go, others arrive, and
-    /// its waves, run one after the other, verify.
+    /// robots whose targets it stands on do not go (each with the
+    /// reason), others arrive, and its waves, run one after the other,
+    /// verify.
     #[test]
     fn a_partial_attempt_goes_round_a_robot_that_stays() {
         let plane = FocalPlane::bench19();
@@ -948,9 +1005,11 @@ mod tests {
                 continue;
             }
             let cluster: Vec<usize> = (0..plane.len()).filter(|&i| i != k).collect();
-            let Some(waves) = attempt_partly(&plane, &start, &targets, &cluster, margin) else {
+            let Partial { waves, left_out } =
+                attempt_partly(&plane, &start, &targets, &cluster, margin);
+            if waves.is_empty() {
                 continue;
-            };
+            }
             cases += 1;
             let (angles, paths) = run_one_after_another(&plane, &start, &waves);
             let at_target = |i: usize| {
@@ -960,6 +1019,11 @@ mod tests {
             assert_eq!(angles[k], start[k], "seed {seed}: robot {k} stays");
             for &j in plane.neighbours(k) {
                 assert!(!(barred(k, j) && at_target(j)), "seed {seed}: robot {j}");
+            }
+            // Everyone left out is told why, and nobody else.
+            for &i in &cluster {
+                let told = left_out.iter().filter(|(j, _)| *j == i).count();
+                assert_eq!(told, usize::from(!at_target(i)), "seed {seed}: robot {i}");
             }
             arrived += cluster.iter().filter(|&&i| at_target(i)).count();
             let report = verify(
