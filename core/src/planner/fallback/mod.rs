@@ -469,7 +469,7 @@ fn attempt_partly(
     let mut left_out = Vec::new();
     // Keeps the robots of `going` for which `keep` holds, and says why
     // the others stay; whether any did.
-    let mut drop = |going: &mut Vec<usize>, keep: &dyn Fn(usize) -> Result<(), String>| {
+    let mut leave_out = |going: &mut Vec<usize>, keep: &dyn Fn(usize) -> Result<(), String>| {
         let before = going.len();
         going.retain(|&i| match keep(i) {
             Ok(()) => true,
@@ -491,7 +491,7 @@ fn attempt_partly(
         Scope::AsMany,
     );
     let mut going = cluster.to_vec();
-    drop(&mut going, &|i| {
+    leave_out(&mut going, &|i| {
         (probe[i].beta == 180.0).then_some(()).ok_or_else(|| {
             "no way found to retract from its target with the robots around it at theirs"
                 .to_string()
@@ -500,7 +500,7 @@ fn attempt_partly(
     let fold_aim: Vec<f64> = probe.iter().map(|a| a.alpha).collect();
     let mut out = angles.to_vec();
     let (fold, _) = retract(plane, &mut out, &going, &fold_aim, margin_mm, Scope::AsMany);
-    drop(&mut going, &|i| {
+    leave_out(&mut going, &|i| {
         (out[i].beta == 180.0)
             .then_some(())
             .ok_or_else(|| "no way found to retract from where it stands".to_string())
@@ -533,7 +533,7 @@ fn attempt_partly(
                     None => Ok(()),
                 }
             };
-        if drop(&mut going, &near_staying) {
+        if leave_out(&mut going, &near_staying) {
             continue;
         }
         let (unfold, _) = retract(
@@ -549,7 +549,7 @@ fn attempt_partly(
                 "no way found to retract from its target around the robots that stay".to_string()
             })
         };
-        if drop(&mut going, &retracted) {
+        if leave_out(&mut going, &retracted) {
             continue;
         }
         // Whoever cannot turn stays folded where the fold left it.
@@ -560,7 +560,7 @@ fn attempt_partly(
                 left_out,
             };
         }
-        drop(&mut going, &|i| {
+        leave_out(&mut going, &|i| {
             (!stuck.contains(&i)).then_some(()).ok_or_else(|| {
                 "no way found to turn, folded, to where its deploy starts".to_string()
             })
@@ -744,19 +744,24 @@ fn retract(
     }
 }
 
-/// The waves of the first pair of neighbours of `todo` that retract
-/// together ([`pair::retract_pair`]).
+/// The waves of the first pair of neighbours of `todo`, each the only
+/// robot in the other's way, that retract together
+/// ([`pair::retract_pair`]). The filter is sound: if robot i could not
+/// retract even with j gone, no motion of j lets it, and the pair search
+/// (up to 200,000 states) would fail.
 fn barring_pair(
     plane: &FocalPlane,
     angles: &[JointAngles],
     todo: &[usize],
     margin_mm: f64,
 ) -> Option<Vec<Wave>> {
+    let bars =
+        |i: usize, j: usize| reachable_without(plane, i, angles, Goal::Retracted, margin_mm, j);
     todo.iter().find_map(|&i| {
         plane
             .neighbours(i)
             .iter()
-            .filter(|&&j| j > i && todo.contains(&j))
+            .filter(|&&j| j > i && todo.contains(&j) && bars(i, j) && bars(j, i))
             .find_map(|&j| pair::retract_pair(plane, angles, i, j, margin_mm))
     })
 }
