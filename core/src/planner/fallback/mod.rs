@@ -161,8 +161,7 @@ pub(crate) fn resolve(
         }
         // No attempt brings the whole cluster in (or it is too large to
         // try): bring in whom a partial one can, if that is more.
-        let partial = attempt_partly(plane, angles, targets, &enabled, margin_mm);
-        let mut why = vec![None; n];
+        let mut partial = attempt_partly(plane, angles, targets, &enabled, margin_mm);
         let mut after = angles.to_vec();
         for wave in &partial.waves {
             advance(&mut after, wave);
@@ -177,17 +176,18 @@ pub(crate) fn resolve(
                 arrival_s,
                 &mut report,
             );
-            for (i, reason) in partial.left_out {
-                why[i] = Some(reason);
-            }
+        } else {
+            // Its reasons are of a configuration not taken.
+            partial.left_out.clear();
         }
         for &i in &seeds {
             if plane.robots[i].enabled && !at_target(i, angles) {
-                let reason = why[i].take().unwrap_or_else(|| {
-                    "deadlocked, and no collision-free way to its target was found \
-                     with the robots around it folded and redeployed"
-                        .to_string()
-                });
+                let reason = match partial.left_out.iter().position(|(j, _)| *j == i) {
+                    Some(k) => partial.left_out.swap_remove(k).1,
+                    None => "deadlocked, and no collision-free way to its target was found \
+                             with the robots around it folded and redeployed"
+                        .to_string(),
+                };
                 report.unresolved.push((i, reason));
             }
         }
@@ -956,12 +956,13 @@ mod tests {
     use crate::{Scenario, ScenarioSpec};
 
     /// The waves from `start`, each starting when the one before has
-    /// ended: where the robots end, and their paths.
-    fn run_one_after_another(
+    /// ended: where the robots end, and the verifier's report on their
+    /// paths.
+    fn run_and_verify(
         plane: &FocalPlane,
         start: &[JointAngles],
         waves: &[Wave],
-    ) -> (Vec<JointAngles>, Vec<RobotTrajectory>) {
+    ) -> (Vec<JointAngles>, crate::verify::VerifyReport) {
         let mut angles = start.to_vec();
         let mut paths: Vec<RobotTrajectory> = (0..plane.len())
             .map(|r| timing::timed_move(plane, r, start[r], &[start[r]], 0.0))
@@ -974,7 +975,15 @@ mod tests {
             }
             t = end;
         }
-        (angles, paths)
+        let report = verify(
+            plane,
+            &Configuration {
+                angles: start.to_vec(),
+            },
+            &Trajectory { robots: paths },
+            &VerifyOptions::default(),
+        );
+        (angles, report)
     }
 
     /// A partial attempt around a robot that stays at its start: the
@@ -1016,7 +1025,7 @@ mod tests {
                 continue;
             }
             cases += 1;
-            let (angles, paths) = run_one_after_another(&plane, &start, &waves);
+            let (angles, report) = run_and_verify(&plane, &start, &waves);
             let at_target = |i: usize| {
                 (angles[i].alpha - targets[i].alpha).abs() < 0.01
                     && (angles[i].beta - targets[i].beta).abs() < 0.01
@@ -1031,12 +1040,6 @@ mod tests {
                 assert_eq!(told, usize::from(!at_target(i)), "seed {seed}: robot {i}");
             }
             arrived += cluster.iter().filter(|&&i| at_target(i)).count();
-            let report = verify(
-                &plane,
-                &Configuration { angles: start },
-                &Trajectory { robots: paths },
-                &VerifyOptions::default(),
-            );
             assert!(report.ok, "seed {seed}: {:?}", report.violations);
         }
         assert!(cases > 0 && arrived > 0, "{cases} cases, {arrived} arrived");
@@ -1094,13 +1097,7 @@ mod tests {
             "3945 at {:?}, 4166 at {:?}",
             angles[3945], angles[4166]
         );
-        let (_, paths) = run_one_after_another(&plane, &start, &waves);
-        let report = verify(
-            &plane,
-            &Configuration { angles: start },
-            &Trajectory { robots: paths },
-            &VerifyOptions::default(),
-        );
+        let (_, report) = run_and_verify(&plane, &start, &waves);
         assert!(report.ok, "{:?}", report.violations);
     }
 }

@@ -40,15 +40,12 @@ pub(super) fn retract_pair(
     let g = &plane.geometry;
     let pair = [a, b];
     let from = [angles[a], angles[b]];
-    let ranges: Vec<((i64, i64), (i64, i64))> = from
-        .iter()
-        .map(|f| {
-            (
-                steps(f.alpha, g.alpha_range.min_deg, g.alpha_range.max_deg),
-                steps(f.beta, g.beta_range.min_deg, g.beta_range.max_deg),
-            )
-        })
-        .collect();
+    let ranges = from.map(|f| {
+        (
+            steps(f.alpha, g.alpha_range.min_deg, g.alpha_range.max_deg),
+            steps(f.beta, g.beta_range.min_deg, g.beta_range.max_deg),
+        )
+    });
     let at = |r: usize, (ka, kb): (i64, i64)| {
         JointAngles::new(
             from[r].alpha + ka as f64 * GRID_DEG,
@@ -131,7 +128,7 @@ pub(super) fn retract_pair(
         }
         for r in 0..2 {
             let (a_rng, b_rng) = ranges[r];
-            let cr = clearance(r, here[r], here[1 - r]);
+            let cr = still_at(r, s[r]).min(mutual(r, here[r], here[1 - r]));
             for (da, db) in STEPS {
                 let k = (s[r].0 + da, s[r].1 + db);
                 if k.0 < a_rng.0 || k.0 > a_rng.1 || k.1 < b_rng.0 || k.1 > b_rng.1 {
@@ -194,23 +191,24 @@ fn waves(
     at: &impl Fn(usize, (i64, i64)) -> JointAngles,
     ends: [JointAngles; 2],
 ) -> Vec<Wave> {
+    let last = *states.last().expect("a start");
+    // Every step (robot, from, to), the last steps to the ends included.
+    let steps = states
+        .windows(2)
+        .map(|w| {
+            let r = usize::from(w[0][0] == w[1][0]);
+            (r, at(r, w[0][r]), at(r, w[1][r]))
+        })
+        .chain(
+            (0..2)
+                .map(|r| (r, at(r, last[r]), ends[r]))
+                .filter(|(_, p, q)| p != q),
+        );
     let mut out: Vec<(usize, Vec<JointAngles>)> = Vec::new();
-    for w in states.windows(2) {
-        let r = usize::from(w[0][0] == w[1][0]);
-        let (p, q) = (at(r, w[0][r]), at(r, w[1][r]));
+    for (r, p, q) in steps {
         match out.last_mut() {
             Some((i, cells)) if *i == r => cells.push(q),
             _ => out.push((r, vec![p, q])),
-        }
-    }
-    let last = states.last().expect("a start");
-    for (r, end) in ends.into_iter().enumerate() {
-        let here = at(r, last[r]);
-        if here != end {
-            match out.last_mut() {
-                Some((i, cells)) if *i == r => cells.push(end),
-                _ => out.push((r, vec![here, end])),
-            }
         }
     }
     out.into_iter()
