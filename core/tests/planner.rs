@@ -358,4 +358,37 @@ fn same_seed_same_plan_everywhere() {
     assert_eq!(plan_digest(&p), EXPECTED_HEX7_SEED_8);
 }
 
-const EXPECTED_HEX7_SEED_8: u64 = 0x6f09_313f_3204_fd25;
+const EXPECTED_HEX7_SEED_8: u64 = 0x845e_f8f6_fedd_e3b5;
+
+/// Straight finishes only shorten: on bench scenarios every robot arrives
+/// no later than without them, the plan still verifies, and the bench's
+/// seed 5 (its fallback folds robots whose way is clear by then) gains.
+#[test]
+fn straight_finishes_never_delay_a_robot_and_keep_plans_safe() {
+    let without = CapfParams {
+        straight_finish: false,
+        ..CapfParams::default()
+    };
+    let mut gained = 0.0;
+    for seed in [1, 5] {
+        let (a, b) = (
+            bench_plan(seed, &without),
+            bench_plan(seed, &CapfParams::default()),
+        );
+        assert!(a.outcome.complete && b.outcome.complete, "seed {seed}");
+        assert!(b.verification.ok);
+        for (x, y) in a.outcome.robots.iter().zip(&b.outcome.robots) {
+            assert!(
+                y.arrival_s <= x.arrival_s + 1e-9,
+                "seed {seed} robot {}",
+                x.robot
+            );
+        }
+        gained += a.outcome.coordination_time_s - b.outcome.coordination_time_s;
+        println!(
+            "seed {seed}: {:.2} s -> {:.2} s",
+            a.outcome.coordination_time_s, b.outcome.coordination_time_s
+        );
+    }
+    assert!(gained > 1.0, "{gained} s");
+}

@@ -25,6 +25,7 @@ const PARAMS: &[(&str, &str)] = &[
     ("stuck", "deadlock_s"),
     ("fallback", "fallback"),
     ("restart", "fallback_from_start"),
+    ("straight", "straight_finish"),
     ("va", "alpha_speed_dps"),
     ("vb", "beta_speed_dps"),
 ];
@@ -138,10 +139,11 @@ mod tests {
         s.speeds_dps.1 = 10.0;
         s.params.fallback = false;
         s.params.fallback_from_start = false;
+        s.params.straight_finish = false;
         let q = to_query(&s);
         assert_eq!(
             q,
-            "layout=hex:500&disabled=3,7&targets=normal&seed=42&coordination=two-phase&l2=5.5&d=3.5&fallback=0&restart=0&vb=10"
+            "layout=hex:500&disabled=3,7&targets=normal&seed=42&coordination=two-phase&l2=5.5&d=3.5&fallback=0&restart=0&straight=0&vb=10"
         );
         let (back, problems) = from_query(&format!("?{q}"));
         assert!(problems.is_empty(), "{problems:?}");

@@ -271,6 +271,7 @@ pub fn get_param(setup: &Setup, field: &str) -> f64 {
         "deadlock_s" => p.deadlock_s,
         "fallback" => f64::from(u8::from(p.fallback)),
         "fallback_from_start" => f64::from(u8::from(p.fallback_from_start)),
+        "straight_finish" => f64::from(u8::from(p.straight_finish)),
         "alpha_speed_dps" => setup.speeds_dps.0,
         "beta_speed_dps" => setup.speeds_dps.1,
         _ => f64::NAN,
@@ -298,6 +299,7 @@ pub fn set_param(setup: &mut Setup, name: &str, value: f64) -> Result<(), String
         // 1 on, 0 off (a link's `fallback=0`).
         "fallback" => p.fallback = value != 0.0,
         "fallback_from_start" => p.fallback_from_start = value != 0.0,
+        "straight_finish" => p.straight_finish = value != 0.0,
         "alpha_speed_dps" => setup.speeds_dps.0 = value,
         "beta_speed_dps" => setup.speeds_dps.1 = value,
         other => return Err(format!("no parameter {other:?}")),

@@ -18,6 +18,7 @@ mod capf;
 pub mod completeness;
 pub mod document;
 mod fallback;
+mod shortcut;
 
 pub use document::{DocumentError, PlanDocument};
 
@@ -77,6 +78,12 @@ pub struct CapfParams {
     /// most of it away again) rather than from where the field stopped.
     /// Either way the other is tried if the first leaves a robot short.
     pub fallback_from_start: bool,
+    /// Whether, once every robot has a path, each may leave it and go
+    /// straight to its target at full speed where that keeps the margin to
+    /// everything moving around it (beyond the paper: it shortens the
+    /// fallback's folds and the field's detours; off, the plan is the
+    /// field's and the fallback's as they made it).
+    pub straight_finish: bool,
 }
 
 impl Default for CapfParams {
@@ -97,6 +104,7 @@ impl Default for CapfParams {
             completeness_tolerance_mm: 0.01,
             fallback: true,
             fallback_from_start: true,
+            straight_finish: true,
         }
     }
 }
@@ -371,6 +379,17 @@ pub fn plan(
                 "the field stopped it {off:.1} deg from its target and the fallback is off"
             ));
         }
+    }
+    let mut paths = paths;
+    if params.straight_finish {
+        shortcut::shorten(
+            plane,
+            &mut paths,
+            &mut outcomes,
+            &targets,
+            params.hold_margin_mm * 0.2,
+            params.time_step_s,
+        );
     }
     // Path length and oscillations (joint-velocity reversals) of the final
     // paths, whichever strategy made them.

@@ -1,0 +1,512 @@
+//! Beyond the paper: **straight finishes**. Once every robot has a path,
+//! each one in turn (latest arrival first) may leave its path at some time
+//! and go straight to its target, each joint at its full speed, if that
+//! keeps the margin to every robot and fiducial it can touch as they
+//! actually move. Nothing else changes, so a finish can only shorten the
+//! robot's own arrival, and the plan stays as safe as each check; the
+//! whole plan is verified independently afterwards anyway.
+//!
+//! Why: the fallback's robots fold, turn and deploy in waves, and the
+//! field's detours and holds add time; a robot whose way is clear by the
+//! time it is held up still follows them. The gain is measured in
+//! `docs/algorithm.md`.
+
+use std::cell::Cell;
+
+use crate::focal_plane::FocalPlane;
+use crate::robot::JointAngles;
+use crate::trajectory::{JointPath, RobotTrajectory};
+
+use super::RobotOutcome;
+
+/// Passes over the robots: a finish can clear the way for another that
+/// was checked before it.
+const PASSES: usize = 3;
+
+/// A finish is taken only if it saves at least this much time (s).
+const MIN_GAIN_S: f64 = 0.01;
+
+/// Path points closer than this to where a change starts or ends are
+/// dropped, and no segment a change makes is shorter (s): a segment's speed
+/// is its angle over its time, and over a shorter one the rounding of
+/// times near a minute (1e-14 s) would show as speed beyond the joint's
+/// (the verifier allows a relative 1e-9).
+const TIME_EPS_S: f64 = 1e-3;
+
+/// Between two checks the clearance may shrink by at most this (mm): the
+/// verifier's own sampling step.
+const MIN_STEP_MM: f64 = 0.05;
+
+/// Shortens the robots' paths in place, keeping `margin_mm` (mm) to
+/// everything around them: waits pulled in and straight finishes, on a
+/// grid of `step_s` (s). Updates each robot's arrival (and brings in a
+/// robot that had not arrived, if its finish reaches the target). Returns
+/// how many changes were taken.
+pub(super) fn shorten(
+    plane: &FocalPlane,
+    paths: &mut [RobotTrajectory],
+    outcomes: &mut [RobotOutcome],
+    targets: &[JointAngles],
+    margin_mm: f64,
+    step_s: f64,
+) -> usize {
+    let mut s = Shortener {
+        plane,
+        speed: paths.iter().map(|p| speed_of(plane, p)).collect(),
+        margin_mm,
+        step_s,
+        blocker: Cell::new(None),
+    };
+    let mut taken = 0;
+    for _ in 0..PASSES {
+        let mut order: Vec<usize> = (0..plane.len())
+            .filter(|&i| plane.robots[i].enabled)
+            .collect();
+        let due = |o: &RobotOutcome| {
+            if o.arrived {
+                o.arrival_s
+            } else {
+                f64::INFINITY
+            }
+        };
+        order.sort_by(|&a, &b| due(&outcomes[b]).total_cmp(&due(&outcomes[a])));
+        let before = taken;
+        for i in order {
+            while let Some((path, wait_end, cut)) = s.pull_in(paths, i) {
+                s.speed[i] = speed_of(plane, &path);
+                paths[i] = path;
+                if outcomes[i].arrival_s >= wait_end {
+                    outcomes[i].arrival_s -= cut;
+                }
+                taken += 1;
+            }
+            let o = &mut outcomes[i];
+            if let Some((path, arrival)) = s.finish(paths, i, targets[i], due(o)) {
+                s.speed[i] = speed_of(plane, &path);
+                paths[i] = path;
+                o.arrived = true;
+                o.arrival_s = arrival;
+                o.reason = None;
+                taken += 1;
+            }
+        }
+        if taken == before {
+            break;
+        }
+    }
+    taken
+}
+
+/// The bound on how fast any capsule point of a robot on `path` moves
+/// (mm/s).
+fn speed_of(plane: &FocalPlane, path: &RobotTrajectory) -> f64 {
+    plane
+        .geometry
+        .arm_travel_mm(path.alpha.max_speed_dps(), path.beta.max_speed_dps())
+}
+
+/// What the changes are checked against.
+struct Shortener<'p> {
+    plane: &'p FocalPlane,
+    /// Each robot's [`speed_of`] its current path (mm/s).
+    speed: Vec<f64>,
+    margin_mm: f64,
+    step_s: f64,
+    /// The robot that barred the last change checked.
+    blocker: Cell<Option<usize>>,
+}
+
+impl Shortener<'_> {
+    /// The latest wait of robot `i` (both joints still) that can be cut
+    /// short, everything after it coming earlier by the cut (s): the
+    /// longest cut on the grid that keeps the margin: the new path, when
+    /// the wait ended and the cut (s).
+    fn pull_in(&self, paths: &[RobotTrajectory], i: usize) -> Option<(RobotTrajectory, f64, f64)> {
+        let own = &paths[i];
+        let cut = |k: usize| k as f64 * self.step_s;
+        let try_cut = |h0: f64, h1: f64, k: usize| {
+            let path = pulled_in(own, h0, h1, cut(k));
+            self.clear(paths, i, &path, h0).then_some(path)
+        };
+        for (h0, h1) in waits(own).into_iter().rev() {
+            let steps = ((h1 - h0) / self.step_s).floor() as usize;
+            // Where not even a step can be cut, the wait is taken to be
+            // needed; otherwise the longest cut is bisected for (the
+            // clearance is not monotone in the cut, so this may miss a
+            // longer one, never take an unsafe one).
+            let Some(mut ok) = (steps >= 1).then(|| try_cut(h0, h1, 1)).flatten() else {
+                continue;
+            };
+            let (mut lo, mut hi) = (1, steps + 1);
+            if let Some(path) = (steps > 1).then(|| try_cut(h0, h1, steps)).flatten() {
+                return Some((path, h1, cut(steps)));
+            }
+            hi = hi.min(steps);
+            while hi - lo > 1 {
+                let mid = (lo + hi) / 2;
+                match try_cut(h0, h1, mid) {
+                    Some(path) => (ok, lo) = (path, mid),
+                    None => hi = mid,
+                }
+            }
+            return Some((ok, h1, cut(lo)));
+        }
+        None
+    }
+
+    /// The earliest-arriving straight finish of robot `i` that keeps the
+    /// margin, if one arrives at least [`MIN_GAIN_S`] before `due` (s),
+    /// with its arrival (s).
+    fn finish(
+        &self,
+        paths: &[RobotTrajectory],
+        i: usize,
+        target: JointAngles,
+        due: f64,
+    ) -> Option<(RobotTrajectory, f64)> {
+        let g = &self.plane.geometry;
+        let own = &paths[i];
+        // Leave on the step grid (the field's paths have a point every
+        // sub-step: too many to try each), before it is due.
+        let last = own.end_s().min(due);
+        let straight_s = |a: JointAngles| {
+            ((target.alpha - a.alpha).abs() / g.alpha_speed_dps)
+                .max((target.beta - a.beta).abs() / g.beta_speed_dps)
+        };
+        let mut options: Vec<(f64, f64)> = (0..)
+            .map(|k| k as f64 * self.step_s)
+            .take_while(|&t| t < last)
+            .map(|t| (t + straight_s(own.at(t)), t))
+            .filter(|&(arrive, _)| arrive < due - MIN_GAIN_S)
+            .collect();
+        options.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        options.into_iter().find_map(|(_, t1)| {
+            let path = finished(own, t1, target, g.alpha_speed_dps, g.beta_speed_dps);
+            let arrival = path.end_s();
+            self.clear(paths, i, &path, t1).then_some((path, arrival))
+        })
+    }
+
+    /// Whether robot `i` on `path` keeps the margin from every robot it
+    /// can touch (on their paths) and every fiducial near it, from `t1`
+    /// (s) on. The clearance changes at most as fast as the two capsules'
+    /// points move, so sampling at steps it cannot cross proves it in
+    /// between (at least half the margin, or the margin less
+    /// [`MIN_STEP_MM`]).
+    fn clear(&self, paths: &[RobotTrajectory], i: usize, path: &RobotTrajectory, t1: f64) -> bool {
+        let plane = self.plane;
+        let margin_mm = self.margin_mm;
+        let v_i = speed_of(plane, path);
+        let keeps = |v: f64, end: f64, clearance: &dyn Fn(f64) -> f64| {
+            let mut t = t1;
+            loop {
+                let c = clearance(t);
+                if c < margin_mm {
+                    return false;
+                }
+                if t >= end || v == 0.0 {
+                    return true;
+                }
+                t = (t + (c - margin_mm / 2.0).max(MIN_STEP_MM) / v).min(end);
+            }
+        };
+        let end_i = path.end_s();
+        // The robot that barred the last change is the likeliest to bar
+        // this one: checked first, a failing change fails fast.
+        let blocker = self.blocker.get();
+        let first = blocker.filter(|k| plane.neighbours(i).contains(k));
+        first
+            .into_iter()
+            .chain(
+                plane
+                    .neighbours(i)
+                    .iter()
+                    .copied()
+                    .filter(|&k| Some(k) != first),
+            )
+            .all(|k| {
+                let end = end_i.max(paths[k].end_s());
+                let (mine, theirs) = (Cursor::new(path), Cursor::new(&paths[k]));
+                let ok = keeps(self.speed[k] + v_i, end, &|t| {
+                    plane
+                        .capsule(i, mine.at(t))
+                        .clearance(&plane.capsule(k, theirs.at(t)))
+                });
+                if !ok {
+                    self.blocker.set(Some(k));
+                }
+                ok
+            })
+            && plane.fiducials_near(i).iter().all(|&f| {
+                let circle = plane.fiducials[f].circle;
+                let mine = Cursor::new(path);
+                keeps(v_i, end_i, &|t| {
+                    plane.capsule(i, mine.at(t)).clearance_to_circle(&circle)
+                })
+            })
+    }
+}
+
+/// The waits of a path: the intervals (s) when neither joint moves and a
+/// move follows, at least [`MIN_GAIN_S`] long, in time order.
+fn waits(path: &RobotTrajectory) -> Vec<(f64, f64)> {
+    let mut moving: Vec<(f64, f64)> = [&path.alpha, &path.beta]
+        .into_iter()
+        .flat_map(|j| {
+            j.points
+                .windows(2)
+                .filter(|w| w[1].1 != w[0].1)
+                .map(|w| (w[0].0, w[1].0))
+        })
+        .collect();
+    moving.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut waits = Vec::new();
+    let mut still_from = 0.0;
+    for (a, b) in moving {
+        if a - still_from >= MIN_GAIN_S {
+            waits.push((still_from, a));
+        }
+        still_from = f64::max(still_from, b);
+    }
+    waits
+}
+
+/// `own` with its wait from `h0` to `h1` (s) cut by `cut` (s): everything
+/// after the wait `cut` earlier.
+fn pulled_in(own: &RobotTrajectory, h0: f64, h1: f64, cut: f64) -> RobotTrajectory {
+    let joint = |path: &JointPath| {
+        let held = path.at(h0);
+        let mut points: Vec<(f64, f64)> = path
+            .points
+            .iter()
+            .copied()
+            .filter(|p| p.0 < h0 - TIME_EPS_S)
+            .collect();
+        points.push((h0, held));
+        if h1 - cut > h0 + TIME_EPS_S {
+            points.push((h1 - cut, held));
+        }
+        points.extend(
+            path.points
+                .iter()
+                .filter(|p| p.0 > h1 + TIME_EPS_S)
+                .map(|&(t, a)| (t - cut, a)),
+        );
+        JointPath { points }
+    };
+    RobotTrajectory {
+        robot: own.robot,
+        alpha: joint(&own.alpha),
+        beta: joint(&own.beta),
+    }
+}
+
+/// Robot `i`'s path up to `t1` (s), then straight to `target`, each joint
+/// at its full speed (degrees per second).
+fn finished(
+    own: &RobotTrajectory,
+    t1: f64,
+    target: JointAngles,
+    alpha_dps: f64,
+    beta_dps: f64,
+) -> RobotTrajectory {
+    let joint = |path: &JointPath, to: f64, dps: f64| {
+        // Points a hair before `t1` (times summed from steps round off)
+        // would make a segment too short for its angle's rounding error:
+        // they go, and the chord to `t1` averages the path's own speeds.
+        let mut points: Vec<(f64, f64)> = path
+            .points
+            .iter()
+            .copied()
+            .filter(|p| p.0 < t1 - TIME_EPS_S)
+            .collect();
+        let from = path.at(t1);
+        points.push((t1, from));
+        let d = (to - from).abs();
+        if d > 0.0 {
+            points.push((t1 + (d / dps).max(TIME_EPS_S), to));
+        }
+        JointPath { points }
+    };
+    RobotTrajectory {
+        robot: own.robot,
+        alpha: joint(&own.alpha, target.alpha, alpha_dps),
+        beta: joint(&own.beta, target.beta, beta_dps),
+    }
+}
+
+/// A robot's angles at times that only increase: each joint's segment is
+/// found from the last one on, not searched for from the start (the field's
+/// paths have a point every sub-step).
+struct Cursor<'t> {
+    path: &'t RobotTrajectory,
+    at: Cell<[usize; 2]>,
+}
+
+impl<'t> Cursor<'t> {
+    fn new(path: &'t RobotTrajectory) -> Self {
+        Self {
+            path,
+            at: Cell::new([0, 0]),
+        }
+    }
+
+    /// The angles at `t` (s), no earlier than the last asked for.
+    fn at(&self, t: f64) -> JointAngles {
+        let mut at = self.at.get();
+        let mut angle = |k: usize, joint: &JointPath| {
+            let p = &joint.points;
+            while at[k] + 1 < p.len() && p[at[k] + 1].0 <= t {
+                at[k] += 1;
+            }
+            let (t0, a0) = p[at[k]];
+            match p.get(at[k] + 1) {
+                Some(&(t1, a1)) if t > t0 => a0 + (a1 - a0) * (t - t0) / (t1 - t0),
+                _ => a0,
+            }
+        };
+        let angles = JointAngles::new(angle(0, &self.path.alpha), angle(1, &self.path.beta));
+        self.at.set(at);
+        angles
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::focal_plane::Configuration;
+    use crate::layout::Layout;
+    use crate::robot::RobotGeometry;
+    use crate::trajectory::Trajectory;
+    use crate::verify::{VerifyOptions, verify};
+
+    const MARGIN_MM: f64 = 0.1;
+
+    /// A path through `stops` (angles), each joint at full speed from one
+    /// to the next, both joints starting together, from `t0` (s); the
+    /// first stop held from 0.
+    fn through(plane: &FocalPlane, i: usize, stops: &[JointAngles], t0: f64) -> RobotTrajectory {
+        let g = &plane.geometry;
+        let mut alpha = vec![(0.0, stops[0].alpha)];
+        let mut beta = vec![(0.0, stops[0].beta)];
+        let mut t = t0;
+        if t0 > 0.0 {
+            alpha.push((t0, stops[0].alpha));
+            beta.push((t0, stops[0].beta));
+        }
+        for w in stops.windows(2) {
+            let da = (w[1].alpha - w[0].alpha).abs() / g.alpha_speed_dps;
+            let db = (w[1].beta - w[0].beta).abs() / g.beta_speed_dps;
+            let leg = da.max(db);
+            alpha.push((t + da.max(1e-3), w[1].alpha));
+            beta.push((t + db.max(1e-3), w[1].beta));
+            if da < leg {
+                alpha.push((t + leg, w[1].alpha));
+            }
+            if db < leg {
+                beta.push((t + leg, w[1].beta));
+            }
+            t += leg;
+        }
+        RobotTrajectory {
+            robot: plane.robots[i].id,
+            alpha: JointPath { points: alpha },
+            beta: JointPath { points: beta },
+        }
+    }
+
+    fn arrived(path: &RobotTrajectory) -> RobotOutcome {
+        RobotOutcome {
+            robot: path.robot,
+            arrived: true,
+            arrival_s: path.end_s(),
+            oscillations: 0,
+            path_deg: 0.0,
+            by_field: false,
+            reason: None,
+        }
+    }
+
+    /// Two robots a pitch apart; robot 1 folded.
+    fn two() -> (FocalPlane, JointAngles, JointAngles) {
+        let plane = FocalPlane::new(&Layout::hex(2, 22.4), RobotGeometry::paper_bench());
+        assert_eq!(plane.neighbours(0), &[1]);
+        // Robot 0 from folded to its arm stretched out at 60 degrees, away
+        // from folded robot 1.
+        (plane, JointAngles::FOLDED, JointAngles::new(60.0, 0.0))
+    }
+
+    fn verified(plane: &FocalPlane, paths: &[RobotTrajectory]) -> f64 {
+        let start = Configuration {
+            angles: paths.iter().map(|p| p.at(0.0)).collect(),
+        };
+        let trajectory = Trajectory {
+            robots: paths.to_vec(),
+        };
+        let report = verify(plane, &start, &trajectory, &VerifyOptions::default());
+        assert!(report.ok, "{:?}", report.violations);
+        report.min_clearance_mm
+    }
+
+    #[test]
+    fn a_needless_wait_and_detour_are_cut_to_the_straight_move() {
+        let (plane, start, target) = two();
+        let g = &plane.geometry;
+        // Waits 5 s, then detours through alpha 200.
+        let detour = [start, JointAngles::new(200.0, 180.0), target];
+        let mut paths = vec![
+            through(&plane, 0, &detour, 5.0),
+            through(&plane, 1, &[JointAngles::FOLDED], 0.0),
+        ];
+        let mut outcomes: Vec<RobotOutcome> = paths.iter().map(arrived).collect();
+        let before = outcomes[0].arrival_s;
+        let targets = [target, JointAngles::FOLDED];
+        let taken = shorten(&plane, &mut paths, &mut outcomes, &targets, MARGIN_MM, 0.25);
+        assert!(taken >= 1);
+        let straight = (60.0 / g.alpha_speed_dps).max(180.0 / g.beta_speed_dps);
+        assert!(before > straight + 20.0, "{before} s");
+        assert!(
+            (outcomes[0].arrival_s - straight).abs() < 1e-9,
+            "{} s",
+            outcomes[0].arrival_s
+        );
+        assert_eq!(paths[0].at(f64::INFINITY), target);
+        assert!((paths[0].end_s() - straight).abs() < 1e-9);
+        verified(&plane, &paths);
+    }
+
+    #[test]
+    fn a_wait_for_a_neighbour_in_the_way_is_cut_only_as_far_as_it_is_clear() {
+        let (plane, start, target) = two();
+        // Robot 1 starts reaching out to where robot 0's fibre goes (alpha
+        // 120, beta 0 puts both tips at the same point) and folds after 20
+        // s; robot 0 waits until it is folded. Only robot 0's wait is cut
+        // (robot 1's own could be too: `shorten` would cut both).
+        let out = JointAngles::new(120.0, 0.0);
+        let theirs = through(&plane, 1, &[out, JointAngles::FOLDED], 20.0);
+        let folded_s = theirs.end_s();
+        let paths = vec![through(&plane, 0, &[start, target], folded_s), theirs];
+        verified(&plane, &paths);
+        let s = Shortener {
+            plane: &plane,
+            speed: paths.iter().map(|p| speed_of(&plane, p)).collect(),
+            margin_mm: MARGIN_MM,
+            step_s: 0.25,
+            blocker: Cell::new(None),
+        };
+        let (path, wait_end, cut) = s.pull_in(&paths, 0).expect("some of the wait can go");
+        assert_eq!(wait_end, folded_s);
+        assert!(cut > 0.0 && cut < folded_s, "cut {cut} s of {folded_s} s");
+        assert!((path.end_s() - (paths[0].end_s() - cut)).abs() < 1e-9);
+        let shortened = vec![path, paths[1].clone()];
+        assert!(verified(&plane, &shortened) >= MARGIN_MM / 2.0);
+        // Robot 0 cannot be at its target before robot 1 has left it.
+        let at_target = plane.capsule(0, target);
+        let left_s = (0..)
+            .map(|k| f64::from(k) * 0.01)
+            .find(|&t| plane.capsule(1, paths[1].at(t)).clearance(&at_target) > 0.0)
+            .unwrap();
+        assert!(left_s > 20.0);
+        assert!(shortened[0].end_s() >= left_s);
+    }
+}
