@@ -1,0 +1,366 @@
+//! Retraction: the waves that bring a cluster's robots to beta 180
+//! degrees, each robot along a searched path around the ones standing
+//! still; where a robot cannot go, a folded neighbour makes way, or two
+//! arms barring each other retract together ([`super::pair`]).
+
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+
+use super::pair;
+use super::search::{Goal, reachable_without, search};
+use super::sweep::Sweep;
+use super::{MAKE_WAY_SEARCHES, RETRACT_ORDERS, Wave};
+use crate::collision::point_segment_distance;
+use crate::focal_plane::FocalPlane;
+use crate::robot::JointAngles;
+
+/// What a retraction is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Scope {
+    /// Every robot of the cluster, or the attempt fails: it stops at the
+    /// first sign of a dead end (and another order is tried).
+    Whole,
+    /// As many robots as it can (a partial attempt): it goes on while
+    /// anybody can move.
+    AsMany,
+}
+
+/// [`retract`], tried again with the robots in other (seeded, so
+/// reproducible) orders of precedence when an order leads to a dead end.
+pub(super) fn retract_retrying(
+    plane: &FocalPlane,
+    angles: &mut [JointAngles],
+    cluster: &[usize],
+    aim: &[f64],
+    margin_mm: f64,
+) -> Option<Vec<Wave>> {
+    let mut order = cluster.to_vec();
+    let mut rng = ChaCha8Rng::seed_from_u64(0x5eed);
+    for _ in 0..RETRACT_ORDERS {
+        let mut trial = angles.to_vec();
+        if let (waves, true) = retract(plane, &mut trial, &order, aim, margin_mm, Scope::Whole) {
+            angles.copy_from_slice(&trial);
+            return Some(waves);
+        }
+        order.shuffle(&mut rng);
+    }
+    None
+}
+
+/// Waves that bring every robot of `cluster` to beta 180 degrees from
+/// `angles` (updated), each turning its first arm towards `aim` (degrees,
+/// by robot) on the way where that pays, greedily: each wave moves every
+/// robot that finds a path. With `false` when some robot cannot retract
+/// (the waves up to there, `angles` where they leave the robots).
+pub(super) fn retract(
+    plane: &FocalPlane,
+    angles: &mut [JointAngles],
+    cluster: &[usize],
+    aim: &[f64],
+    margin_mm: f64,
+    scope: Scope,
+) -> (Vec<Wave>, bool) {
+    // The loop is a function of the cluster's angles: when they come back
+    // to where they were, it would go round for ever (a neighbour making
+    // way and turning back, 2000 waves until the limit on a 500-robot
+    // plane, `csa plan --layout hex:500 --seed 0`). The first time, the
+    // robots stop turning towards their aim (turning on the way can take
+    // a robot back into the room just made); the second, this order fails.
+    let mut seen = std::collections::HashSet::new();
+    let mut plain = false;
+    // The robot the last make-way move was for, and those it no longer
+    // serves.
+    let mut served = None;
+    let mut first = None;
+    let mut banned = vec![false; plane.len()];
+    let mut waves = Vec::new();
+    let mut in_cluster = vec![false; plane.len()];
+    for &i in cluster {
+        in_cluster[i] = true;
+    }
+    loop {
+        let todo: Vec<usize> = cluster
+            .iter()
+            .copied()
+            .filter(|&i| angles[i].beta != 180.0)
+            .collect();
+        if waves.len() > 20 + 4 * cluster.len() {
+            return (waves, false);
+        }
+        if todo.is_empty() {
+            return (waves, true);
+        }
+        let here: Vec<u64> = cluster
+            .iter()
+            .flat_map(|&i| [angles[i].alpha.to_bits(), angles[i].beta.to_bits()])
+            .collect();
+        if !seen.insert(here) {
+            match (plain, scope, served) {
+                (false, _, _) => plain = true,
+                // A robot that neighbours keep making way for in vain
+                // would keep the others waiting for ever: make-way moves
+                // skip it from now on.
+                (true, Scope::AsMany, Some(i)) => banned[i] = true,
+                (true, _, _) => return (waves, false),
+            }
+            served = None;
+            seen.clear();
+        }
+        let fold = |i: usize| {
+            if plain {
+                Goal::Retracted
+            } else {
+                Goal::FoldTowards(aim[i])
+            }
+        };
+        // A robot whose fold disc another arm reaches into waits for that
+        // arm to retract first: its folded second arm, pointing anywhere,
+        // could trap it (unless nobody can move otherwise).
+        let disc = fold_disc_mm(plane) + margin_mm;
+        let free_disc: Vec<usize> = todo
+            .iter()
+            .copied()
+            .filter(|&j| {
+                plane.neighbours(j).iter().all(|&k| {
+                    angles[k].beta == 180.0
+                        || point_segment_distance(
+                            plane.robots[j].base,
+                            plane.capsule(k, angles[k]).segment,
+                        ) >= disc
+                })
+            })
+            .collect();
+        // The robot a neighbour just made way for goes first: otherwise
+        // the neighbour may take the room back before it moves.
+        let mut moves = match first.take() {
+            Some(i) if todo.contains(&i) => wave(plane, angles, &[i], fold, margin_mm),
+            _ => Vec::new(),
+        };
+        if moves.is_empty() {
+            moves = wave(plane, angles, &free_disc, fold, margin_mm);
+        }
+        // Nobody free to go: one robot folds across an arm that reaches
+        // into its disc, provided that arm can still retract afterwards.
+        if moves.is_empty() {
+            moves = fold_across(plane, angles, &todo, disc, margin_mm)
+                .into_iter()
+                .collect();
+        }
+        if moves.is_empty() {
+            moves = wave(plane, angles, &todo, fold, margin_mm);
+        }
+        if moves.is_empty() {
+            let servable: Vec<usize> = todo.iter().copied().filter(|&i| !banned[i]).collect();
+            // Nearby poses first, then farther ones for neighbours that are
+            // not folded (two unfolded arms barring each other: one goes
+            // well out of the other's way).
+            let aside = make_way(plane, angles, &servable, &in_cluster, margin_mm, false)
+                .or_else(|| make_way(plane, angles, &servable, &in_cluster, margin_mm, true));
+            moves = match aside {
+                Some((i, aside)) => {
+                    served = Some(i);
+                    first = Some(i);
+                    aside
+                }
+                // No neighbour can step aside either (two arms barring
+                // each other's retraction, bench-like pairs on a 500-robot
+                // plane): those that can retract part way do, each beta a
+                // grid step or more nearer 180 degrees, which may free the
+                // other.
+                None => {
+                    let part = wave(plane, angles, &todo, |_| Goal::Partly, margin_mm);
+                    if part.is_empty() {
+                        // Two arms each in the other's way: a search over
+                        // both at once.
+                        let Some(pair) = barring_pair(plane, angles, &todo, margin_mm) else {
+                            return (waves, false);
+                        };
+                        for wave in pair {
+                            advance(angles, &wave);
+                            waves.push(wave);
+                        }
+                        continue;
+                    }
+                    part
+                }
+            };
+        }
+        advance(angles, &moves);
+        waves.push(moves);
+    }
+}
+
+/// The waves of the first pair of neighbours of `todo`, each the only
+/// robot in the other's way, that retract together
+/// ([`pair::retract_pair`]). The filter is sound: if robot i could not
+/// retract even with j gone, no motion of j lets it, and the pair search
+/// (up to 200,000 states) would fail.
+fn barring_pair(
+    plane: &FocalPlane,
+    angles: &[JointAngles],
+    todo: &[usize],
+    margin_mm: f64,
+) -> Option<Vec<Wave>> {
+    let bars =
+        |i: usize, j: usize| reachable_without(plane, i, angles, Goal::Retracted, margin_mm, j);
+    todo.iter().find_map(|&i| {
+        plane
+            .neighbours(i)
+            .iter()
+            .filter(|&&j| j > i && todo.contains(&j) && bars(i, j) && bars(j, i))
+            .find_map(|&j| pair::retract_pair(plane, angles, i, j, margin_mm))
+    })
+}
+
+/// Puts each robot that moves in `wave` at the end of its path.
+pub(super) fn advance(angles: &mut [JointAngles], wave: &Wave) {
+    for (i, cells) in wave {
+        angles[*i] = *cells.last().expect("a path has its end");
+    }
+}
+
+/// The first robot of `todo` that can retract and leaves every arm
+/// reaching into its fold disc a way to retract as well.
+fn fold_across(
+    plane: &FocalPlane,
+    angles: &[JointAngles],
+    todo: &[usize],
+    disc: f64,
+    margin_mm: f64,
+) -> Option<(usize, Vec<JointAngles>)> {
+    let mut trial = angles.to_vec();
+    for &j in todo {
+        let Some(path) = search(plane, j, angles, Goal::Retracted, margin_mm) else {
+            continue;
+        };
+        trial[j] = *path.last().expect("a path has its end");
+        let keeps_way = plane.neighbours(j).iter().all(|&k| {
+            angles[k].beta == 180.0
+                || point_segment_distance(plane.robots[j].base, plane.capsule(k, angles[k]).segment)
+                    >= disc
+                || search(plane, k, &trial, Goal::Retracted, margin_mm).is_some()
+        });
+        trial[j] = angles[j];
+        if keeps_way {
+            return Some((j, path));
+        }
+    }
+    None
+}
+
+/// When no robot of `stuck` can retract: a neighbour in `cluster` moves to
+/// a nearby pose (its arms turned by up to 120 and 60 degrees, folded or
+/// not) from where it no longer bars one of them; the nearest such pose
+/// found, `None` if there is none within [`MAKE_WAY_SEARCHES`]. With the
+/// stuck robot it is for. `wide`: poses up to 180 degrees away, and only
+/// for neighbours that are not folded.
+fn make_way(
+    plane: &FocalPlane,
+    angles: &[JointAngles],
+    stuck: &[usize],
+    cluster: &[bool],
+    margin_mm: f64,
+    wide: bool,
+) -> Option<(usize, Wave)> {
+    let g = &plane.geometry;
+    let reach = fold_disc_mm(plane) + margin_mm + g.collision_end_mm;
+    // Candidate moves (degrees), nearest first.
+    let mut offsets: Vec<(f64, f64)> = Vec::new();
+    let (na, nb, step) = if wide { (12, 12, 15.0) } else { (6, 3, 20.0) };
+    for da in (-na..=na).map(|k| f64::from(k) * step) {
+        for db in (-nb..=nb).map(|k| f64::from(k) * step) {
+            if da != 0.0 || db != 0.0 {
+                offsets.push((da, db));
+            }
+        }
+    }
+    offsets.sort_by(|x, y| (x.0.abs() + x.1.abs()).total_cmp(&(y.0.abs() + y.1.abs())));
+    let mut budget = MAKE_WAY_SEARCHES;
+    let mut trial = angles.to_vec();
+    for &i in stuck {
+        let arm = plane.capsule(i, angles[i]).segment;
+        for &j in plane.neighbours(i) {
+            if !cluster[j]
+                || (wide && angles[j].beta == 180.0)
+                || point_segment_distance(plane.robots[j].base, arm) > reach
+                || !reachable_without(plane, i, angles, Goal::Retracted, margin_mm, j)
+            {
+                continue;
+            }
+            let here = angles[j];
+            for &(da, db) in &offsets {
+                // A folded neighbour may unfold part way too: turning alone,
+                // its stick (7.6 mm past the base) can stay where the arm
+                // it traps needs to pass (bench seed 13: the last robot of
+                // a retraction from the targets, 0.12 mm from a folded
+                // stick). It retracts again in a later wave.
+                let goal = JointAngles::new(here.alpha + da, here.beta + db);
+                if !(g.alpha_range.contains(goal.alpha) && g.beta_range.contains(goal.beta)) {
+                    continue;
+                }
+                let c = plane.capsule(j, goal);
+                if plane
+                    .neighbours(j)
+                    .iter()
+                    .any(|&k| c.clearance(&plane.capsule(k, angles[k])) < margin_mm)
+                {
+                    continue;
+                }
+                if budget == 0 {
+                    return None;
+                }
+                budget -= 1;
+                trial[j] = goal;
+                let frees = search(plane, i, &trial, Goal::Retracted, margin_mm).is_some();
+                trial[j] = here;
+                if !frees {
+                    continue;
+                }
+                if let Some(path) = search(plane, j, angles, Goal::Exact(goal), margin_mm) {
+                    return Some((i, vec![(j, path)]));
+                }
+            }
+        }
+    }
+    None
+}
+
+/// One wave: among `candidates` (in order of precedence), the robots that
+/// find a path to their goal with everything else standing still, each
+/// keeping clear of the sweeps of the neighbours already in the wave.
+pub(super) fn wave(
+    plane: &FocalPlane,
+    angles: &[JointAngles],
+    candidates: &[usize],
+    goal: impl Fn(usize) -> Goal,
+    margin_mm: f64,
+) -> Vec<(usize, Vec<JointAngles>)> {
+    let mut moves: Vec<(usize, Vec<JointAngles>)> = Vec::new();
+    let mut sweeps: Vec<Sweep> = Vec::new();
+    for &i in candidates {
+        let Some(path) = search(plane, i, angles, goal(i), margin_mm) else {
+            continue;
+        };
+        // Neighbours move in the same wave only when their sweeps keep
+        // clear: each path was searched with the other standing at its
+        // start, which its sweep contains.
+        let sweep = Sweep::new(plane, i, &path);
+        let clash = moves
+            .iter()
+            .zip(&sweeps)
+            .any(|((k, _), s)| plane.neighbours(i).contains(k) && !s.clear_of(&sweep, margin_mm));
+        if !clash {
+            moves.push((i, path));
+            sweeps.push(sweep);
+        }
+    }
+    moves
+}
+
+/// How far from its base a folded robot's capsule reaches, plus the
+/// capsule of an arm touching it (mm): the radius of its fold disc.
+pub(super) fn fold_disc_mm(plane: &FocalPlane) -> f64 {
+    let g = &plane.geometry;
+    g.alpha_len_mm.max(g.collision_end_mm - g.alpha_len_mm) + 2.0 * g.collision_buffer_mm
+}
