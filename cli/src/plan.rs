@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use csa_core::planner::{CapfParams, Coordination, PlanDocument};
+use csa_core::planner::{CapfParams, Coordination, Job, PlanDocument, Revised};
 use csa_core::verify::{VerifyOptions, Violation, verify};
 use csa_core::{FocalPlane, assign};
 use serde_json::json;
@@ -34,6 +34,11 @@ pub struct Args {
     /// The field's parameters (TOML); missing keys keep their defaults.
     #[arg(long, value_name = "FILE.toml")]
     params: Option<PathBuf>,
+    /// Where the plan leaves robots short of their targets, revise the
+    /// assignment (those robot-target pairs struck) and plan again, at most
+    /// this many times; 0 keeps the first assignment.
+    #[arg(long, default_value_t = csa_core::planner::revision::MAX_REVISIONS)]
+    revisions: usize,
     /// Write the plan (inputs, trajectory, outcome, verification) as JSON;
     /// `csa check` reads it.
     #[arg(long, value_name = "plan.json")]
@@ -84,10 +89,31 @@ pub fn run(args: &Args) -> Result<ExitCode, String> {
     let clock = Instant::now();
     let a = assign(&plane, &start, &targets, &options).map_err(|e| e.to_string())?;
     let assignment_ms = clock.elapsed().as_secs_f64() * 1e3;
-    let goal = a.final_configuration();
     let clock = Instant::now();
-    let p =
-        csa_core::plan(&plane, &start, &goal, coordination, &params).map_err(|e| e.to_string())?;
+    let first = csa_core::plan(
+        &plane,
+        &start,
+        &a.final_configuration(),
+        coordination,
+        &params,
+    )
+    .map_err(|e| e.to_string())?;
+    let job = Job {
+        plane: &plane,
+        start: &start,
+        targets: &targets,
+        options: &options,
+        coordination,
+        params: &params,
+    };
+    let Revised {
+        assignment: a,
+        plan: p,
+        revisions,
+    } = job
+        .revise(a, first, args.revisions)
+        .map_err(|e| e.to_string())?;
+    let goal = a.final_configuration();
     let planning_ms = clock.elapsed().as_secs_f64() * 1e3;
     let o = &p.outcome;
     let v = &p.verification;
@@ -144,6 +170,7 @@ pub fn run(args: &Args) -> Result<ExitCode, String> {
             "condition_complete": o.condition_complete,
             "fallback_waves": o.fallback_waves,
             "fallback_from_start": o.fallback_from_start,
+            "revisions": revisions,
             "assignment_ms": assignment_ms,
             "planning_ms": planning_ms,
             "source": source,
@@ -185,6 +212,16 @@ pub fn run(args: &Args) -> Result<ExitCode, String> {
                 plane.len(),
                 by_field,
                 o.fallback_waves
+            );
+        }
+        for (k, r) in revisions.iter().enumerate() {
+            println!(
+                "revision {}: {} robot-target pair(s) struck, {} targets assigned, {} observed{}",
+                k + 1,
+                r.struck.len(),
+                r.assigned,
+                r.observed,
+                if r.complete { ", complete" } else { "" }
             );
         }
         // A few lines say what is wrong; `--json` lists every robot.

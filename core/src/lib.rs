@@ -46,14 +46,19 @@ pub mod targets;
 pub mod trajectory;
 pub mod verify;
 
-pub use assignment::{Assignment, AssignmentError, AssignmentOptions, Park, Strategy, assign};
+pub use assignment::{
+    Assignment, AssignmentError, AssignmentOptions, Park, Strategy, assign, assign_avoiding,
+};
 pub use collision::{Capsule, Circle, Segment};
 pub use focal_plane::{
     Clearance, Configuration, ConfigurationProblem, Contact, Fiducial, FocalPlane, Robot,
 };
 pub use kinematics::{Branch, IkError, Pose};
 pub use layout::{Layout, LayoutError, LayoutErrorKind, ParseOptions, Site, SiteKind};
-pub use planner::{CapfParams, Coordination, Outcome, Plan, PlanDocument, PlanError, plan};
+pub use planner::{
+    CapfParams, Coordination, Outcome, Plan, PlanDocument, PlanError, Revised, Revision,
+    assign_and_plan, plan,
+};
 pub use reachability::{Reach, ReachOptions, Reachability};
 pub use robot::{JointAngles, JointRange, RobotGeometry};
 pub use scenario::{Scenario, ScenarioError, ScenarioSpec, StartKind};

@@ -163,6 +163,10 @@ pub struct Planned {
     pub assignment_ms: f64,
     /// Time planning and verification took here (ms).
     pub planning_ms: f64,
+    /// Revisions of the assignment where a plan left robots short (empty
+    /// when the first plan was complete).
+    #[serde(default)]
+    pub revisions: Vec<csa_core::Revision>,
 }
 
 /// One case of the explore view (a coordination, maybe a swept value).

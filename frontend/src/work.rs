@@ -4,6 +4,8 @@
 //! stage).
 
 use csa_core::planner::completeness;
+use csa_core::planner::revision::MAX_REVISIONS;
+use csa_core::planner::{Job, Revised};
 use csa_core::scenario::plane_radius_mm;
 use csa_core::verify::{VerifyOptions, verify};
 use csa_core::{
@@ -145,17 +147,39 @@ pub fn plan(
     let t0 = clock();
     let a = assign(&plane, &start, &targets, &options).map_err(|e| e.to_string())?;
     let assignment_ms = clock() - t0;
-    let goal = a.final_configuration();
     progress(2, 3, "coordinating and verifying");
     let t1 = clock();
-    let p = csa_core::plan(&plane, &start, &goal, setup.coordination, &setup.params)
+    let first = csa_core::plan(
+        &plane,
+        &start,
+        &a.final_configuration(),
+        setup.coordination,
+        &setup.params,
+    )
+    .map_err(|e| e.to_string())?;
+    let job = Job {
+        plane: &plane,
+        start: &start,
+        targets: &targets,
+        options: &options,
+        coordination: setup.coordination,
+        params: &setup.params,
+    };
+    let Revised {
+        assignment: a,
+        plan: p,
+        revisions,
+    } = job
+        .revise(a, first, MAX_REVISIONS)
         .map_err(|e| e.to_string())?;
+    let goal = a.final_configuration();
     let planning_ms = clock() - t1;
     let document = PlanDocument::new(&plane, &start, &goal, setup.coordination, &setup.params, p);
     let mut planned = describe(&plane, document, &setup.params);
     planned.assigned = a.assigned;
     planned.assignment_ms = assignment_ms;
     planned.planning_ms = planning_ms;
+    planned.revisions = revisions;
     progress(3, 3, "done");
     Ok(planned)
 }
@@ -191,6 +215,7 @@ fn describe(plane: &FocalPlane, document: PlanDocument, params: &CapfParams) -> 
         assigned: 0,
         assignment_ms: 0.0,
         planning_ms: 0.0,
+        revisions: Vec::new(),
         document,
     }
 }

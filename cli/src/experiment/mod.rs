@@ -56,6 +56,11 @@ pub struct Args {
     /// completeness condition with its rounds only: Table 2).
     #[arg(long, default_value = "plan")]
     mode: String,
+    /// With `--mode plan`: where a plan leaves robots short, revise the
+    /// assignment (those robot-target pairs struck) and plan again, at most
+    /// this many times; 0 keeps the first assignment.
+    #[arg(long, default_value_t = csa_core::planner::revision::MAX_REVISIONS)]
+    revisions: usize,
     /// Run the slice K of N of the suite (1-based), e.g. `--shard 2/8`.
     #[arg(long, value_name = "K/N")]
     shard: Option<String>,
@@ -134,6 +139,11 @@ pub fn run(args: &Args) -> Result<(), String> {
         first_seed: args.seed,
         mode: args.mode.clone(),
         params,
+        revisions: if args.mode == "plan" {
+            args.revisions
+        } else {
+            0
+        },
         shard,
     };
     let out = args.out.clone().unwrap_or_else(|| {
@@ -185,7 +195,14 @@ pub fn run(args: &Args) -> Result<(), String> {
     let new: Vec<record::Record> = pool.install(|| {
         todo.par_iter()
             .map(|&(c, seed)| {
-                let r = record::run(&header.cases[c], &planes[c], seed, &params, plan_it);
+                let r = record::run(
+                    &header.cases[c],
+                    &planes[c],
+                    seed,
+                    &params,
+                    plan_it,
+                    header.revisions,
+                );
                 let written = writer.append(&r);
                 bar.inc(1);
                 written.map(|()| r)

@@ -2,8 +2,9 @@
 
 use std::time::Instant;
 
-use csa_core::planner::CapfParams;
 use csa_core::planner::completeness::{MODIFICATION_STEPS, seek};
+use csa_core::planner::revision::observed;
+use csa_core::planner::{CapfParams, Job};
 use csa_core::scenario::plane_radius_mm;
 use csa_core::{AssignmentOptions, Distribution, FocalPlane, Scenario, ScenarioSpec, assign};
 use serde::{Deserialize, Serialize};
@@ -66,6 +67,29 @@ pub struct Planned {
     /// Neighbourhoods by (condition, field): complete-complete,
     /// complete-incomplete, incomplete-complete, incomplete-incomplete.
     pub neighbourhoods: [usize; 4],
+    /// When this plan left robots short and the run revises assignments:
+    /// what the revisions gave (the fields above are the first plan's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub revised: Option<RevisedPlan>,
+}
+
+/// The plan kept after revising the assignment.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RevisedPlan {
+    /// Revisions tried.
+    pub revisions: usize,
+    /// The kept plan is complete.
+    pub complete: bool,
+    /// Its robots that arrived.
+    pub arrived: usize,
+    /// Targets it assigns.
+    pub assigned: usize,
+    /// Targets its plan brings a fibre to.
+    pub observed: usize,
+    /// It verified.
+    pub safe: bool,
+    /// When its last robot arrived (s).
+    pub coordination_s: f64,
 }
 
 /// Wall-clock times (ms, this machine).
@@ -77,10 +101,22 @@ pub struct Timing {
     pub condition_ms: f64,
     /// Planning and verification (0 with `--mode condition`).
     pub plan_ms: f64,
+    /// Revising the assignment and planning again (0 when not needed).
+    #[serde(default)]
+    pub revise_ms: f64,
 }
 
 /// Runs `case` on `seed`; `plan` false stops after the condition.
-pub fn run(case: &Case, plane: &FocalPlane, seed: u64, params: &CapfParams, plan: bool) -> Record {
+/// `revisions`: at most this many revisions of an assignment whose plan
+/// leaves robots short.
+pub fn run(
+    case: &Case,
+    plane: &FocalPlane,
+    seed: u64,
+    params: &CapfParams,
+    plan: bool,
+    revisions: usize,
+) -> Record {
     let mut record = Record {
         case: case.name.clone(),
         seed,
@@ -95,7 +131,7 @@ pub fn run(case: &Case, plane: &FocalPlane, seed: u64, params: &CapfParams, plan
         planned: None,
         timing: Timing::default(),
     };
-    if let Err(e) = fill(&mut record, case, plane, seed, params, plan) {
+    if let Err(e) = fill(&mut record, case, plane, seed, params, plan, revisions) {
         record.error = Some(e);
     }
     record
@@ -108,6 +144,7 @@ fn fill(
     seed: u64,
     params: &CapfParams,
     plan: bool,
+    revisions: usize,
 ) -> Result<(), String> {
     let ms = |clock: Instant| clock.elapsed().as_secs_f64() * 1e3;
     let clock = Instant::now();
@@ -121,8 +158,8 @@ fn fill(
         ..ScenarioSpec::uniform(plane, seed)
     };
     let s = Scenario::generate(plane, &spec).map_err(|e| e.to_string())?;
-    let a = assign(plane, &s.start, &s.targets, &AssignmentOptions::default())
-        .map_err(|e| e.to_string())?;
+    let options = AssignmentOptions::default();
+    let a = assign(plane, &s.start, &s.targets, &options).map_err(|e| e.to_string())?;
     let targets = a.final_configuration();
     record.assigned = a.assigned;
     record.timing.assign_ms = ms(clock);
@@ -166,6 +203,33 @@ fn fill(
         lower_bound_s: o.lower_bound_s,
         fallback_waves: o.fallback_waves,
         neighbourhoods,
+        revised: None,
     });
+    if o.complete || revisions == 0 {
+        return Ok(());
+    }
+    let clock = Instant::now();
+    let job = Job {
+        plane,
+        start: &s.start,
+        targets: &s.targets,
+        options: &options,
+        coordination,
+        params,
+    };
+    let r = job.revise(a, p, revisions).map_err(|e| e.to_string())?;
+    record.timing.revise_ms = ms(clock);
+    let o = &r.plan.outcome;
+    if let Some(planned) = &mut record.planned {
+        planned.revised = Some(RevisedPlan {
+            revisions: r.revisions.len(),
+            complete: o.complete,
+            arrived: o.arrived,
+            assigned: r.assignment.assigned,
+            observed: observed(&r.assignment, &r.plan),
+            safe: r.plan.verification.ok,
+            coordination_s: o.coordination_time_s,
+        });
+    }
     Ok(())
 }

@@ -265,6 +265,18 @@ fn planned_tables(md: &mut String, summaries: &[CaseSummary]) {
             s.median_ms[2]
         );
     }
+    for s in summaries.iter().filter(|s| s.revised > 0) {
+        let _ = writeln!(
+            md,
+            "\n{}: {} of {} scenarios complete in the end. The {} whose plan left robots short had the assignment revised (the pairs left short struck from the matching, the targets assigned and planned again, at most `--revisions` times, the better plan kept): {} of their {} first-assigned targets observed in the end.",
+            s.case,
+            s.complete_revised,
+            s.planned,
+            s.revised,
+            s.revised_observed[0],
+            s.revised_observed[1]
+        );
+    }
     md.push_str("\n## The completeness condition against the field alone\n\nRows: what the condition (after the rounds) predicts; columns: whether the field alone brought every robot in (per scenario, and per neighbourhood: all its members).\n\n");
     md.push_str("| case | per | predicted complete: field complete | predicted complete: field incomplete | predicted incomplete: field complete | predicted incomplete: field incomplete |\n|---|---|---:|---:|---:|---:|\n");
     for s in summaries.iter().filter(|s| s.planned > 0) {

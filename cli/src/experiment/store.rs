@@ -34,6 +34,10 @@ pub struct Header {
     pub mode: String,
     /// The field's parameters.
     pub params: CapfParams,
+    /// The most revisions of an assignment whose plan left robots short
+    /// (0: none; files from before revisions have none).
+    #[serde(default)]
+    pub revisions: usize,
     /// The slice of the suite this file holds (none: all of it).
     pub shard: Option<Shard>,
 }

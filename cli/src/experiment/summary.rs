@@ -38,6 +38,13 @@ pub struct CaseSummary {
     pub complete: usize,
     /// Complete by the field alone.
     pub field_complete: usize,
+    /// Plans that left robots short and had their assignment revised.
+    pub revised: usize,
+    /// Complete in the end: complete, or complete after a revision.
+    pub complete_revised: usize,
+    /// Targets observed (a fibre on them) in the end, of targets assigned
+    /// by the first assignment, over the revised scenarios.
+    pub revised_observed: [usize; 2],
     /// Plans that failed verification (must be 0).
     pub unsafe_plans: usize,
     /// Robots arrived, of robots planned.
@@ -110,6 +117,14 @@ fn one(name: &str, rs: &[&Record]) -> CaseSummary {
         let Some(p) = &r.planned else { continue };
         s.planned += 1;
         s.complete += usize::from(p.complete);
+        s.complete_revised +=
+            usize::from(p.complete || p.revised.as_ref().is_some_and(|v| v.complete));
+        if let Some(v) = &p.revised {
+            s.revised += 1;
+            s.revised_observed[0] += v.observed;
+            s.revised_observed[1] += r.assigned;
+            s.unsafe_plans += usize::from(!v.safe);
+        }
         s.field_complete += usize::from(p.field_complete);
         s.unsafe_plans += usize::from(!p.safe);
         s.robots_arrived += p.arrived;

@@ -274,9 +274,27 @@ pub fn assign(
     targets: &[Target],
     options: &AssignmentOptions,
 ) -> Result<Assignment, AssignmentError> {
+    assign_avoiding(plane, start, targets, options, &[])
+}
+
+/// [`assign`], never giving robot `i` target `t` for a pair `(i, t)` of
+/// `avoid` (plane and target indices): the revision of an assignment whose
+/// plan could not bring those robots to those targets.
+pub fn assign_avoiding(
+    plane: &FocalPlane,
+    start: &Configuration,
+    targets: &[Target],
+    options: &AssignmentOptions,
+    avoid: &[(usize, usize)],
+) -> Result<Assignment, AssignmentError> {
     validate(plane, start, targets, options)?;
     let reach = Reachability::compute(plane, start, targets, &options.reach);
     let mut problem = Problem::new(plane, start, targets, options, &reach);
+    for &(i, t) in avoid {
+        if let Some(c) = problem.candidates.get_mut(i) {
+            c.retain(|c| c.target != t);
+        }
+    }
     // Rounds: match, repair, and make every robot-target pair that took part
     // in a conflict dearer, so that the next matching prefers other ways to
     // keep the same count. The count term stays dominant, so a penalty never

@@ -8,8 +8,14 @@
 //!    per-robot weights from step 1 and a safety hold;
 //! 3. beyond the paper, a fallback (`fallback`) for the robots the field
 //!    leaves short: their cluster folds and redeploys along searched paths;
-//! 4. the independent safety verification of the whole trajectory: a plan
+//! 4. beyond the paper, straight finishes (`shortcut`): each robot cuts its
+//!    waits and goes straight to its target where that stays clear of
+//!    everything moving around it;
+//! 5. the independent safety verification of the whole trajectory: a plan
 //!    is reported complete only if every robot arrived and it verifies.
+//!
+//! Where a plan leaves robots short, [`revision`] revises the assignment
+//! (the paper's last resort) and plans again.
 //!
 //! Where it stands against the paper is in `docs/results.md`; the field,
 //! the condition and every departure from the paper in `docs/algorithm.md`.
@@ -18,9 +24,11 @@ mod capf;
 pub mod completeness;
 pub mod document;
 mod fallback;
+pub mod revision;
 mod shortcut;
 
 pub use document::{DocumentError, PlanDocument};
+pub use revision::{Job, Revised, Revision, RevisionError, assign_and_plan};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;

@@ -28,6 +28,7 @@ pub fn Results() -> impl IntoView {
                     <dt>"minimum clearance"</dt><dd data-testid="clearance">{clearance}</dd>
                     <dt>"modification rounds"</dt><dd>{format!("{} (most in a neighbourhood); {} repaired, {} still at risk", o.modification_rounds, repaired, risky)}</dd>
                     <dt>"fallback"</dt><dd>{if o.fallback_waves == 0 { "not needed: the field alone".to_string() } else if o.fallback_from_start { format!("{} waves, from the start (the field's motion dropped)", o.fallback_waves) } else { format!("{} waves", o.fallback_waves) }}</dd>
+                    <dt>"assignment"</dt><dd data-testid="revisions">{match p.revisions.last() { None => "as first matched".to_string(), Some(r) => format!("revised {} time(s), {} robot-target pair(s) struck: {} targets observed{}", p.revisions.len(), r.struck.len(), r.observed, if r.complete { ", complete" } else { "" }) }}</dd>
                     <dt>"planned in this browser"</dt><dd data-testid="browser-ms">{browser}</dd>
                     <dt>"of which the CSA and verification"</dt><dd data-testid="planning-ms">{format!("{:.0} ms (assignment {:.0} ms)", p.planning_ms, p.assignment_ms)}</dd>
                 </dl>
