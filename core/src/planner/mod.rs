@@ -90,7 +90,8 @@ pub struct CapfParams {
     /// straight to its target at full speed where that keeps the margin to
     /// everything moving around it (beyond the paper: it shortens the
     /// fallback's folds and the field's detours; off, the plan is the
-    /// field's and the fallback's as they made it).
+    /// field's and the fallback's as they made it). Only with the
+    /// fallback: without it the plan is the field's alone.
     pub straight_finish: bool,
 }
 
@@ -389,7 +390,9 @@ pub fn plan(
         }
     }
     let mut paths = paths;
-    if params.straight_finish {
+    // Without the fallback the plan is the field's alone, as the field
+    // made it (what the paper's method does by itself).
+    if params.fallback && params.straight_finish {
         shortcut::shorten(
             plane,
             &mut paths,
