@@ -90,14 +90,6 @@ pub fn run(args: &Args) -> Result<ExitCode, String> {
     let a = assign(&plane, &start, &targets, &options).map_err(|e| e.to_string())?;
     let assignment_ms = clock.elapsed().as_secs_f64() * 1e3;
     let clock = Instant::now();
-    let first = csa_core::plan(
-        &plane,
-        &start,
-        &a.final_configuration(),
-        coordination,
-        &params,
-    )
-    .map_err(|e| e.to_string())?;
     let job = Job {
         plane: &plane,
         start: &start,
@@ -110,9 +102,7 @@ pub fn run(args: &Args) -> Result<ExitCode, String> {
         assignment: a,
         plan: p,
         revisions,
-    } = job
-        .revise(a, first, args.revisions)
-        .map_err(|e| e.to_string())?;
+    } = job.plan(a, args.revisions).map_err(|e| e.to_string())?;
     let goal = a.final_configuration();
     let planning_ms = clock.elapsed().as_secs_f64() * 1e3;
     let o = &p.outcome;

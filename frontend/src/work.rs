@@ -149,14 +149,6 @@ pub fn plan(
     let assignment_ms = clock() - t0;
     progress(2, 3, "coordinating and verifying");
     let t1 = clock();
-    let first = csa_core::plan(
-        &plane,
-        &start,
-        &a.final_configuration(),
-        setup.coordination,
-        &setup.params,
-    )
-    .map_err(|e| e.to_string())?;
     let job = Job {
         plane: &plane,
         start: &start,
@@ -169,9 +161,7 @@ pub fn plan(
         assignment: a,
         plan: p,
         revisions,
-    } = job
-        .revise(a, first, MAX_REVISIONS)
-        .map_err(|e| e.to_string())?;
+    } = job.plan(a, MAX_REVISIONS).map_err(|e| e.to_string())?;
     let goal = a.final_configuration();
     let planning_ms = clock() - t1;
     let document = PlanDocument::new(&plane, &start, &goal, setup.coordination, &setup.params, p);

@@ -74,7 +74,6 @@ pub fn assign_and_plan(
     params: &CapfParams,
 ) -> Result<Revised, RevisionError> {
     let a = assign_avoiding(plane, start, targets, options, &[])?;
-    let p = plan(plane, start, &a.final_configuration(), coordination, params)?;
     let job = Job {
         plane,
         start,
@@ -83,7 +82,7 @@ pub fn assign_and_plan(
         coordination,
         params,
     };
-    job.revise(a, p, MAX_REVISIONS)
+    job.plan(a, MAX_REVISIONS)
 }
 
 /// What is assigned and planned, for [`Job::revise`].
@@ -104,6 +103,24 @@ pub struct Job<'a> {
 }
 
 impl Job<'_> {
+    /// Plans `assignment`, then [`Job::revise`]s it up to `max_revisions`
+    /// times.
+    pub fn plan(
+        &self,
+        assignment: Assignment,
+        max_revisions: usize,
+    ) -> Result<Revised, RevisionError> {
+        let goal = assignment.final_configuration();
+        let first = plan(
+            self.plane,
+            self.start,
+            &goal,
+            self.coordination,
+            self.params,
+        )?;
+        self.revise(assignment, first, max_revisions)
+    }
+
     /// Revises `assignment` (planned as `plan`) up to `max_revisions` times
     /// while the plan leaves a robot short of its target: the pairs left
     /// short (of every revision so far) are struck and the targets assigned
