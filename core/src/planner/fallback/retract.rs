@@ -91,11 +91,7 @@ pub(super) fn retract(
         if todo.is_empty() {
             return (waves, true);
         }
-        let here: Vec<u64> = cluster
-            .iter()
-            .flat_map(|&i| [angles[i].alpha.to_bits(), angles[i].beta.to_bits()])
-            .collect();
-        if !seen.insert(here) {
+        if !seen.insert(fingerprint(cluster, angles)) {
             match (plain, scope, served) {
                 (false, _, _) => plain = true,
                 // A robot that neighbours keep making way for in vain
@@ -356,6 +352,26 @@ pub(super) fn wave(
         }
     }
     moves
+}
+
+/// The cluster's angles as two 64-bit hashes (FNV-1a, and FNV-1a with
+/// another offset and multiplier): what [`retract`] remembers of each wave
+/// to see a cycle. The angles themselves took memory in the waves times
+/// the cluster, and a 20,000-robot plane (`csa plan --layout hex:20000
+/// --seed 0`) ran out of 24 GB. A false cycle (two different wave states
+/// with equal hashes) would only end a retraction early, never make a
+/// plan unsafe.
+fn fingerprint(cluster: &[usize], angles: &[JointAngles]) -> (u64, u64) {
+    let mut h = (0xcbf2_9ce4_8422_2325_u64, 0x6c62_272e_07bb_0142_u64);
+    for &i in cluster {
+        for x in [angles[i].alpha.to_bits(), angles[i].beta.to_bits()] {
+            for b in x.to_le_bytes() {
+                h.0 = (h.0 ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+                h.1 = (h.1 ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3 ^ 0x2_0000);
+            }
+        }
+    }
+    h
 }
 
 /// How far from its base a folded robot's capsule reaches, plus the
