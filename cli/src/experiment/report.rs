@@ -268,13 +268,14 @@ fn planned_tables(md: &mut String, summaries: &[CaseSummary]) {
     for s in summaries.iter().filter(|s| s.revised > 0) {
         let _ = writeln!(
             md,
-            "\n{}: {} of {} scenarios complete in the end. The {} whose plan left robots short had the assignment revised (the pairs left short struck from the matching, the targets assigned and planned again, at most `--revisions` times, the better plan kept): {} of their {} first-assigned targets observed in the end.",
+            "\n{}: {} of {} scenarios complete in the end. The {} whose plan left robots short had the assignment revised (the pairs left short struck from the matching, the targets assigned and planned again, at most `--revisions` times, the better plan kept): in the end {} of the {} targets their kept assignments give are observed ({} as first assigned).",
             s.case,
             s.complete_revised,
             s.planned,
             s.revised,
             s.revised_observed[0],
-            s.revised_observed[1]
+            s.revised_observed[1],
+            s.revised_observed[2]
         );
     }
     md.push_str("\n## The completeness condition against the field alone\n\nRows: what the condition (after the rounds) predicts; columns: whether the field alone brought every robot in (per scenario, and per neighbourhood: all its members).\n\n");

@@ -42,9 +42,10 @@ pub struct CaseSummary {
     pub revised: usize,
     /// Complete in the end: complete, or complete after a revision.
     pub complete_revised: usize,
-    /// Targets observed (a fibre on them) in the end, of targets assigned
-    /// by the first assignment, over the revised scenarios.
-    pub revised_observed: [usize; 2],
+    /// Over the revised scenarios: targets observed (a fibre on them) in
+    /// the end, targets the kept assignments give, targets the first
+    /// assignments gave.
+    pub revised_observed: [usize; 3],
     /// Plans that failed verification (must be 0).
     pub unsafe_plans: usize,
     /// Robots arrived, of robots planned.
@@ -122,7 +123,8 @@ fn one(name: &str, rs: &[&Record]) -> CaseSummary {
         if let Some(v) = &p.revised {
             s.revised += 1;
             s.revised_observed[0] += v.observed;
-            s.revised_observed[1] += r.assigned;
+            s.revised_observed[1] += v.assigned;
+            s.revised_observed[2] += r.assigned;
             s.unsafe_plans += usize::from(!v.safe);
         }
         s.field_complete += usize::from(p.field_complete);
