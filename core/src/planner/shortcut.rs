@@ -373,6 +373,9 @@ impl<'t> Cursor<'t> {
 
 #[cfg(test)]
 mod tests {
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
+
     use super::*;
     use crate::focal_plane::Configuration;
     use crate::layout::Layout;
