@@ -1,10 +1,10 @@
 //! Beyond the paper: **straight finishes**. Once every robot has a path,
-//! each one in turn (latest arrival first) may leave its path at some time
-//! and go straight to its target, each joint at its full speed, if that
-//! keeps the margin to every robot and fiducial it can touch as they
-//! actually move. Nothing else changes, so a finish can only shorten the
-//! robot's own arrival, and the plan stays as safe as each check; the
-//! whole plan is verified independently afterwards anyway.
+//! each one in turn (latest arrival first) may cut its waits short and
+//! leave its path at some time to go straight to its target, each joint at
+//! its full speed, if that keeps the margin to every robot and fiducial it
+//! can touch as they actually move. Nothing else changes, so a change can
+//! only bring the robot in earlier, and the plan stays as safe as each
+//! check; the whole plan is verified independently afterwards anyway.
 //!
 //! Why: the fallback's robots fold, turn and deploy in waves, and the
 //! field's detours and holds add time; a robot whose way is clear by the
