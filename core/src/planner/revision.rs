@@ -8,7 +8,7 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::assignment::{Assignment, AssignmentError, AssignmentOptions, assign_avoiding};
+use crate::assignment::{Assignment, AssignmentError, AssignmentOptions, assign, assign_avoiding};
 use crate::focal_plane::{Configuration, FocalPlane};
 use crate::targets::Target;
 
@@ -73,7 +73,7 @@ pub fn assign_and_plan(
     coordination: Coordination,
     params: &CapfParams,
 ) -> Result<Revised, RevisionError> {
-    let a = assign_avoiding(plane, start, targets, options, &[])?;
+    let a = assign(plane, start, targets, options)?;
     let job = Job {
         plane,
         start,
@@ -110,14 +110,7 @@ impl Job<'_> {
         assignment: Assignment,
         max_revisions: usize,
     ) -> Result<Revised, RevisionError> {
-        let goal = assignment.final_configuration();
-        let first = plan(
-            self.plane,
-            self.start,
-            &goal,
-            self.coordination,
-            self.params,
-        )?;
+        let first = self.plan_of(&assignment)?;
         self.revise(assignment, first, max_revisions)
     }
 
@@ -132,37 +125,25 @@ impl Job<'_> {
         plan: Plan,
         max_revisions: usize,
     ) -> Result<Revised, RevisionError> {
-        let planned = |avoid: &[(usize, usize)]| -> Result<(Assignment, Plan), RevisionError> {
-            let a = assign_avoiding(self.plane, self.start, self.targets, self.options, avoid)?;
-            let goal = a.final_configuration();
-            let p = super::plan(
-                self.plane,
-                self.start,
-                &goal,
-                self.coordination,
-                self.params,
-            )?;
-            Ok((a, p))
-        };
+        let mut short = short_pairs(&assignment, &plan);
+        let mut complete = plan.outcome.complete;
         let (mut assignment, mut best) = (assignment, plan);
         let mut revisions = Vec::new();
         let mut avoid: Vec<(usize, usize)> = Vec::new();
-        let mut latest = (assignment.clone(), best.clone());
-        while !latest.1.outcome.complete && revisions.len() < max_revisions {
+        while !complete && revisions.len() < max_revisions {
             let before = avoid.len();
-            for (i, o) in latest.1.outcome.robots.iter().enumerate() {
-                if let (false, Some(t)) = (o.arrived, latest.0.robots[i].target)
-                    && !avoid.contains(&(i, t))
-                {
-                    avoid.push((i, t));
+            for pair in short {
+                if !avoid.contains(&pair) {
+                    avoid.push(pair);
                 }
             }
             if avoid.len() == before {
                 break;
             }
-            latest = planned(&avoid)?;
-            let (a, p) = &latest;
-            let seen = observed(a, p);
+            let a = assign_avoiding(self.plane, self.start, self.targets, self.options, &avoid)?;
+            let p = self.plan_of(&a)?;
+            let seen = observed(&a, &p);
+            complete = p.outcome.complete;
             revisions.push(Revision {
                 struck: avoid
                     .iter()
@@ -170,16 +151,17 @@ impl Job<'_> {
                     .collect(),
                 assigned: a.assigned,
                 observed: seen,
-                complete: p.outcome.complete,
+                complete,
             });
+            short = short_pairs(&a, &p);
             let kept = observed(&assignment, &best);
-            let better = if p.outcome.complete {
+            let better = if complete {
                 !best.outcome.complete || seen >= kept
             } else {
                 !best.outcome.complete && seen > kept
             };
             if better {
-                (assignment, best) = latest.clone();
+                (assignment, best) = (a, p);
             }
         }
         Ok(Revised {
@@ -188,6 +170,29 @@ impl Job<'_> {
             revisions,
         })
     }
+
+    /// The plan of `assignment`.
+    fn plan_of(&self, assignment: &Assignment) -> Result<Plan, PlanError> {
+        let goal = assignment.final_configuration();
+        plan(
+            self.plane,
+            self.start,
+            &goal,
+            self.coordination,
+            self.params,
+        )
+    }
+}
+
+/// The (robot, target) index pairs `plan` leaves short.
+fn short_pairs(assignment: &Assignment, plan: &Plan) -> Vec<(usize, usize)> {
+    plan.outcome
+        .robots
+        .iter()
+        .zip(&assignment.robots)
+        .enumerate()
+        .filter_map(|(i, (o, r))| r.target.filter(|_| !o.arrived).map(|t| (i, t)))
+        .collect()
 }
 
 #[cfg(test)]

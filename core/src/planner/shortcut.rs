@@ -271,18 +271,27 @@ fn waits(path: &RobotTrajectory) -> Vec<(f64, f64)> {
     waits
 }
 
+/// The joint's points up to time `t` (s), ending with one at `t`. Points
+/// a hair before `t` (times summed from steps round off) would make a
+/// segment too short for its angle's rounding error: they go, and the
+/// chord to `t` averages the path's own speeds.
+fn up_to(path: &JointPath, t: f64) -> Vec<(f64, f64)> {
+    let mut points: Vec<(f64, f64)> = path
+        .points
+        .iter()
+        .copied()
+        .filter(|p| p.0 < t - TIME_EPS_S)
+        .collect();
+    points.push((t, path.at(t)));
+    points
+}
+
 /// `own` with its wait from `h0` to `h1` (s) cut by `cut` (s): everything
 /// after the wait `cut` earlier.
 fn pulled_in(own: &RobotTrajectory, h0: f64, h1: f64, cut: f64) -> RobotTrajectory {
     let joint = |path: &JointPath| {
         let held = path.at(h0);
-        let mut points: Vec<(f64, f64)> = path
-            .points
-            .iter()
-            .copied()
-            .filter(|p| p.0 < h0 - TIME_EPS_S)
-            .collect();
-        points.push((h0, held));
+        let mut points = up_to(path, h0);
         if h1 - cut > h0 + TIME_EPS_S {
             points.push((h1 - cut, held));
         }
@@ -311,17 +320,8 @@ fn finished(
     beta_dps: f64,
 ) -> RobotTrajectory {
     let joint = |path: &JointPath, to: f64, dps: f64| {
-        // Points a hair before `t1` (times summed from steps round off)
-        // would make a segment too short for its angle's rounding error:
-        // they go, and the chord to `t1` averages the path's own speeds.
-        let mut points: Vec<(f64, f64)> = path
-            .points
-            .iter()
-            .copied()
-            .filter(|p| p.0 < t1 - TIME_EPS_S)
-            .collect();
         let from = path.at(t1);
-        points.push((t1, from));
+        let mut points = up_to(path, t1);
         let d = (to - from).abs();
         if d > 0.0 {
             points.push((t1 + (d / dps).max(TIME_EPS_S), to));
