@@ -364,6 +364,22 @@ const EXPECTED_HEX7_SEED_8: u64 = 0x845e_f8f6_fedd_e3b5;
 /// no later than without them, the plan still verifies, and the bench's
 /// seed 5 (its fallback folds robots whose way is clear by then) gains.
 #[test]
+fn the_robot_folding_across_is_the_one_least_in_the_way() {
+    // Bench seed 0: where nobody is free to retract from the targets, the
+    // first robot able to fold across its neighbours' arms (robot 1, the
+    // centre) swung its first arm from 220 to 62 degrees round them, and
+    // the plan took 38.7 s; a robot that folds across with less of a
+    // detour brings it to 29.8 s (lower bound 18.4 s).
+    let p = bench_plan(0, &CapfParams::default());
+    assert!(p.outcome.complete && p.verification.ok);
+    assert!(
+        p.outcome.coordination_time_s < 32.0,
+        "{} s",
+        p.outcome.coordination_time_s
+    );
+}
+
+#[test]
 fn straight_finishes_never_delay_a_robot_and_keep_plans_safe() {
     let without = CapfParams {
         straight_finish: false,

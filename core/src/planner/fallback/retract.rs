@@ -139,9 +139,16 @@ pub(super) fn retract(
         // Nobody free to go: one robot folds across an arm that reaches
         // into its disc, provided that arm can still retract afterwards.
         if moves.is_empty() {
-            moves = fold_across(plane, angles, &todo, disc, margin_mm)
-                .into_iter()
-                .collect();
+            moves = fold_across(
+                plane,
+                angles,
+                &todo,
+                disc,
+                (!plain).then_some(aim),
+                margin_mm,
+            )
+            .into_iter()
+            .collect();
         }
         if moves.is_empty() {
             moves = wave(plane, angles, &todo, fold, margin_mm);
@@ -216,16 +223,29 @@ pub(super) fn advance(angles: &mut [JointAngles], wave: &Wave) {
     }
 }
 
-/// The first robot of `todo` that can retract and leaves every arm
-/// reaching into its fold disc a way to retract as well.
+/// A robot of `todo` that can retract and leaves every arm reaching into
+/// its fold disc a way to retract as well: when aiming (`aim`, degrees by
+/// robot), the first whose retraction leaves its first arm nearly as near
+/// its aim as a free one would, or else the least far of the first
+/// [`LOOK_AT`] ([`detour_deg`]); otherwise the first.
+///
+/// Why the least detour: in a retraction from the targets, the robot
+/// folding across is the one deploying last, amid neighbours already at
+/// their targets, and the first such robot may have to swing its first
+/// arm far round them (bench seed 0: robot 1 from alpha 220 to 62 and
+/// back, 38.7 s of coordination, 29.8 s with this choice, `csa plan
+/// --seed 0`).
 fn fold_across(
     plane: &FocalPlane,
     angles: &[JointAngles],
     todo: &[usize],
     disc: f64,
+    aim: Option<&[f64]>,
     margin_mm: f64,
 ) -> Option<(usize, Vec<JointAngles>)> {
     let mut trial = angles.to_vec();
+    let mut best: Option<(f64, usize, Vec<JointAngles>)> = None;
+    let mut looked = 0;
     for &j in todo {
         let Some(path) = search(plane, j, angles, Goal::Retracted, margin_mm) else {
             continue;
@@ -238,11 +258,47 @@ fn fold_across(
                 || search(plane, k, &trial, Goal::Retracted, margin_mm).is_some()
         });
         trial[j] = angles[j];
-        if keeps_way {
+        if !keeps_way {
+            continue;
+        }
+        let Some(aim) = aim else {
+            return Some((j, path));
+        };
+        let detour = detour_deg(plane, &path, aim[j]);
+        if detour <= FREE_ENOUGH_DEG {
             return Some((j, path));
         }
+        if best.as_ref().is_none_or(|b| detour < b.0) {
+            best = Some((detour, j, path));
+        }
+        looked += 1;
+        if looked == LOOK_AT {
+            break;
+        }
     }
-    None
+    best.map(|(_, j, path)| (j, path))
+}
+
+/// A retraction folding across that leaves the first arm at most this
+/// much (degrees) farther from its aim than a free one is taken without
+/// looking further.
+const FREE_ENOUGH_DEG: f64 = 10.0;
+
+/// How many robots able to fold across are compared at most: 4 gave the
+/// same mean coordination on 100 bench scenarios as comparing them all
+/// (31.94 s), and 500 robots (`csa plan --layout hex:500 --seed 0`)
+/// planned in 3.2 s instead of 4.6 s, the same plan.
+const LOOK_AT: usize = 4;
+
+/// How many degrees farther from `aim` a retraction along `path` leaves
+/// the first arm than one with nobody around would: that one turns the
+/// first arm towards the aim for as long as the second arm folds.
+fn detour_deg(plane: &FocalPlane, path: &[JointAngles], aim: f64) -> f64 {
+    let g = &plane.geometry;
+    let (from, to) = (path[0], *path.last().expect("a path has its end"));
+    let free_turn = (180.0 - from.beta).abs() * g.alpha_speed_dps / g.beta_speed_dps;
+    let free_left = ((aim - from.alpha).abs() - free_turn).max(0.0);
+    (aim - to.alpha).abs() - free_left
 }
 
 /// When no robot of `stuck` can retract: a neighbour in `cluster` moves to
@@ -379,4 +435,39 @@ fn fingerprint(cluster: &[usize], angles: &[JointAngles]) -> (u64, u64) {
 pub(super) fn fold_disc_mm(plane: &FocalPlane) -> f64 {
     let g = &plane.geometry;
     g.alpha_len_mm.max(g.collision_end_mm - g.alpha_len_mm) + 2.0 * g.collision_buffer_mm
+}
+
+#[cfg(test)]
+mod tests {
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    use super::*;
+
+    #[test]
+    fn a_detour_is_what_a_retraction_leaves_of_its_aim_beyond_a_free_one() {
+        let plane = FocalPlane::bench19();
+        let a = |alpha, beta| JointAngles::new(alpha, beta);
+        // From beta 60 a free fold turns the first arm by up to 120
+        // degrees (equal joint speeds): an aim 100 degrees away is reached.
+        assert_eq!(
+            detour_deg(&plane, &[a(200.0, 60.0), a(300.0, 180.0)], 300.0),
+            0.0
+        );
+        // One 200 degrees away keeps 80 degrees left, free or not.
+        assert_eq!(
+            detour_deg(&plane, &[a(100.0, 60.0), a(220.0, 180.0)], 300.0),
+            0.0
+        );
+        // A fold straight in, the first arm still: 100 degrees short of
+        // what a free one leaves.
+        assert_eq!(
+            detour_deg(&plane, &[a(200.0, 60.0), a(200.0, 180.0)], 300.0),
+            100.0
+        );
+        // Swinging the wrong way round a neighbour (bench seed 0's robot 1,
+        // from its target, alpha 220 to 62 against an aim of 356).
+        let d = detour_deg(&plane, &[a(219.7, 9.6), a(62.0, 180.0)], 355.7);
+        assert!((d - 293.7).abs() < 0.1, "{d}");
+    }
 }
