@@ -78,9 +78,11 @@ pub struct Pose {
 
 pub(crate) fn unit(deg: f64) -> DVec2 {
     // libm rather than the platform's: the same bits natively and in Wasm,
-    // so that a seed gives the same plan everywhere.
-    let r = deg.to_radians();
-    DVec2::new(libm::cos(r), libm::sin(r))
+    // so that a seed gives the same plan everywhere. `sincos` shares one
+    // argument reduction between the two, with the same kernels as `sin`
+    // and `cos` alone (the same bits; the plan digest test holds).
+    let (sin, cos) = libm::sincos(deg.to_radians());
+    DVec2::new(cos, sin)
 }
 
 fn perp(v: DVec2) -> DVec2 {

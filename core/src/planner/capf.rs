@@ -21,11 +21,13 @@
 //! the margin, so the motion between sub-steps cannot close the gap either;
 //! the independent verifier confirms every plan.
 
+use std::collections::VecDeque;
+
 use glam::DVec2;
 
 use super::completeness::Weights;
 use super::{CapfParams, RobotOutcome};
-use crate::collision::{Capsule, closest_points};
+use crate::collision::{Capsule, Segment, closest_points};
 use crate::focal_plane::FocalPlane;
 use crate::robot::JointAngles;
 use crate::trajectory::{JointPath, RobotTrajectory};
@@ -58,6 +60,19 @@ const RETREAT_S: f64 = 4.0;
 const YIELD_S: f64 = 8.0;
 const YIELD_HOLD_S: f64 = 1.0;
 
+/// Whether two collision segments, each `len` mm long, are certainly `d`
+/// mm apart or more: each point of a segment lies within `len / 2` of its
+/// midpoint, so the segments are at least the midpoints' distance less
+/// `len` apart. A cheap test before the exact one, which it skips only
+/// where the exact one's answer is known (with 1e-9 mm to spare for
+/// rounding): half the field's time went to exact distances between arms
+/// far apart.
+#[inline]
+fn apart(s: Segment, t: Segment, len: f64, d: f64) -> bool {
+    let reach = len + d + 1e-9;
+    ((s.a + s.b) - (t.a + t.b)).length_squared() >= 4.0 * reach * reach
+}
+
 fn perp(v: DVec2) -> DVec2 {
     DVec2::new(-v.y, v.x)
 }
@@ -81,19 +96,12 @@ pub(crate) fn run(
     let n = plane.len();
     let dt = p.time_step_s / p.sub_steps as f64;
     let mut angles = start.to_vec();
-    let mut paths: Vec<RobotTrajectory> = plane
-        .robots
+    // Each joint's path, simplified as it is recorded: a point every
+    // sub-step for 40 s took 51 kB per robot before the end, most of the
+    // peak memory of a large plane (`docs/algorithm.md`).
+    let mut traces: Vec<[Trace; 2]> = start
         .iter()
-        .zip(start)
-        .map(|(r, a)| RobotTrajectory {
-            robot: r.id,
-            alpha: JointPath {
-                points: vec![(0.0, a.alpha)],
-            },
-            beta: JointPath {
-                points: vec![(0.0, a.beta)],
-            },
-        })
+        .map(|a| [Trace::new(a.alpha), Trace::new(a.beta)])
         .collect();
     let mut outcomes: Vec<RobotOutcome> = (0..n)
         .map(|i| RobotOutcome {
@@ -109,6 +117,9 @@ pub(crate) fn run(
     let mut last_rate = vec![(0.0f64, 0.0f64); n];
     let mut capsules: Vec<Capsule> = (0..n).map(|i| plane.capsule(i, angles[i])).collect();
     let d_env = p.envelope_mm;
+    let len = g.collision_end_mm - g.collision_start_mm;
+    // Segments this far apart keep the hold margin between their capsules.
+    let hold_mm = p.hold_margin_mm + 2.0 * g.collision_buffer_mm;
     let steps = (p.max_time_s / dt).ceil() as usize;
     let mut t = 0.0;
     let mut best_error = vec![f64::INFINITY; n];
@@ -166,6 +177,9 @@ pub(crate) fn run(
             // joint alone, if that is allowed.
             let allowed = |next: JointAngles, capsule: &Capsule| {
                 plane.neighbours(i).iter().all(|&k| {
+                    if apart(capsule.segment, capsules[k].segment, len, hold_mm) {
+                        return true;
+                    }
                     let after = capsule.clearance(&capsules[k]);
                     after >= p.hold_margin_mm || after >= capsules[i].clearance(&capsules[k])
                 }) && plane.fiducials_near(i).iter().all(|&f| {
@@ -204,8 +218,8 @@ pub(crate) fn run(
             if safe {
                 capsules[i] = capsule;
             }
-            paths[i].alpha.points.push((t, next.alpha));
-            paths[i].beta.points.push((t, next.beta));
+            traces[i][0].push(t, next.alpha);
+            traces[i][1].push(t, next.beta);
             let waypoint = routes[i][leg[i]];
             if leg[i] + 1 < routes[i].len()
                 && (next.alpha - waypoint.alpha)
@@ -257,7 +271,10 @@ pub(crate) fn run(
                 // Retreat along its own path to where it was RETREAT_S ago;
                 // a robot that has not moved since then (one at its target)
                 // retracts its second arm instead.
-                let back = paths[k].at(t - RETREAT_S);
+                let back = JointAngles::new(
+                    traces[k][0].recent_at(t - RETREAT_S),
+                    traces[k][1].recent_at(t - RETREAT_S),
+                );
                 let moved = (back.alpha - angles[k].alpha)
                     .abs()
                     .max((back.beta - angles[k].beta).abs());
@@ -278,10 +295,16 @@ pub(crate) fn run(
     for o in &mut outcomes {
         o.by_field = o.arrived;
     }
-    for path in &mut paths {
-        simplify(&mut path.alpha);
-        simplify(&mut path.beta);
-    }
+    let paths: Vec<RobotTrajectory> = plane
+        .robots
+        .iter()
+        .zip(traces)
+        .map(|(r, [alpha, beta])| RobotTrajectory {
+            robot: r.id,
+            alpha: alpha.finish(),
+            beta: beta.finish(),
+        })
+        .collect();
     let end_s = outcomes
         .iter()
         .map(|o| o.arrival_s)
@@ -319,10 +342,14 @@ pub(crate) fn field(
     let (mut ga, mut gb) = (weight * da, weight * db);
     let base = plane.robots[i].base;
     let pose = plane.pose(i, a);
-    let own = plane.capsule(i, a).segment;
+    let own = pose.segment;
     let fade = (da.abs().max(db.abs()) / REPULSION_FADE_DEG).min(1.0);
     let (d_env2, d_safe2) = (p.envelope_mm.powi(2), p.safety_mm.powi(2));
+    let len = plane.geometry.collision_end_mm - plane.geometry.collision_start_mm;
     for &k in plane.neighbours(i) {
+        if apart(own, capsules[k].segment, len, p.envelope_mm) {
+            continue;
+        }
         let (pi, pk) = closest_points(own, capsules[k].segment);
         let r2 = pi.distance_squared(pk);
         if r2 >= d_env2 {
@@ -345,29 +372,79 @@ pub(crate) fn field(
     (potential, (ga, gb))
 }
 
-/// Drops the points where a path's speed does not change (within 1e-9
-/// deg/s): the motion between the kept points is the same line.
-fn simplify(path: &mut JointPath) {
-    let p = &path.points;
-    if p.len() <= 2 {
-        return;
-    }
-    let mut kept = vec![p[0]];
-    for k in 1..p.len() - 1 {
-        let prev = *kept.last().expect("first kept");
-        let (a, b) = (p[k], p[k + 1]);
-        let v1 = (a.1 - prev.1) / (a.0 - prev.0);
-        let v2 = (b.1 - a.1) / (b.0 - a.0);
-        if (v1 - v2).abs() > 1e-9 {
-            kept.push(a);
+/// One joint's path as the field records it, a point per sub-step: kept
+/// are the points where its speed changes (within 1e-9 deg/s: the motion
+/// between them is the same line), decided as the next point comes, and
+/// the points of the last [`RETREAT_S`] as they came, which the yielding
+/// rule looks back on. The same points as recording them all and
+/// simplifying at the end.
+struct Trace {
+    kept: Vec<(f64, f64)>,
+    /// The last point, kept or dropped when the next one shows whether the
+    /// speed changes there.
+    pending: Option<(f64, f64)>,
+    /// How many points came.
+    count: usize,
+    /// The points of the last [`RETREAT_S`] and the one before them (from
+    /// time 0 until then).
+    recent: VecDeque<(f64, f64)>,
+}
+
+impl Trace {
+    /// A path starting at `deg` at time 0.
+    fn new(deg: f64) -> Self {
+        Self {
+            kept: vec![(0.0, deg)],
+            pending: None,
+            count: 1,
+            recent: VecDeque::from([(0.0, deg)]),
         }
     }
-    kept.push(p[p.len() - 1]);
-    // A robot that never moved after its start keeps one point.
-    if kept.len() == 2 && kept[0].1 == kept[1].1 {
-        kept.truncate(1);
+
+    /// The angle `deg` at time `t` (s), later than every point before.
+    fn push(&mut self, t: f64, deg: f64) {
+        if let Some(a) = self.pending {
+            let prev = *self.kept.last().expect("the first point is kept");
+            let v1 = (a.1 - prev.1) / (a.0 - prev.0);
+            let v2 = (deg - a.1) / (t - a.0);
+            if (v1 - v2).abs() > 1e-9 {
+                self.kept.push(a);
+            }
+        }
+        self.pending = Some((t, deg));
+        self.count += 1;
+        self.recent.push_back((t, deg));
+        // Looks back never go earlier than RETREAT_S before the latest
+        // point: the points before the last one at or before then go.
+        while self.recent.len() > 2 && self.recent[1].0 <= t - RETREAT_S {
+            self.recent.pop_front();
+        }
     }
-    path.points = kept;
+
+    /// The angle at time `t` (s), no more than [`RETREAT_S`] before the
+    /// latest point: as [`JointPath::at`] on the whole path.
+    fn recent_at(&self, t: f64) -> f64 {
+        let r = &self.recent;
+        match r.partition_point(|&(pt, _)| pt <= t) {
+            0 => r[0].1,
+            k if k == r.len() => r[k - 1].1,
+            k => {
+                let ((t0, a0), (t1, a1)) = (r[k - 1], r[k]);
+                a0 + (a1 - a0) * (t - t0) / (t1 - t0)
+            }
+        }
+    }
+
+    /// The path: the kept points and the last one, and a single point for
+    /// a joint that never moved after its start.
+    fn finish(self) -> JointPath {
+        let mut points = self.kept;
+        points.extend(self.pending);
+        if self.count > 2 && points.len() == 2 && points[0].1 == points[1].1 {
+            points.truncate(1);
+        }
+        JointPath { points }
+    }
 }
 
 #[cfg(test)]
@@ -379,6 +456,76 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
+
+    #[test]
+    fn segments_apart_by_their_midpoints_are_apart() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let len = 10.0;
+        let (mut apart_seen, mut near_seen) = (0, 0);
+        for _ in 0..20_000 {
+            let mut seg = || {
+                let a = DVec2::new(rng.random_range(-30.0..30.0), rng.random_range(-30.0..30.0));
+                let dir = rng.random_range(0.0..360.0_f64).to_radians();
+                Segment::new(a, a + len * DVec2::new(dir.cos(), dir.sin()))
+            };
+            let (s, t) = (seg(), seg());
+            let d = rng.random_range(0.0..8.0);
+            if apart(s, t, len, d) {
+                assert!(crate::collision::segment_distance(s, t) >= d);
+                apart_seen += 1;
+            } else if crate::collision::segment_distance(s, t) < d {
+                near_seen += 1;
+            }
+        }
+        assert!(
+            apart_seen > 1000 && near_seen > 100,
+            "{apart_seen} {near_seen}"
+        );
+    }
+
+    #[test]
+    fn a_trace_keeps_where_the_speed_changes_and_looks_back_as_the_whole_path() {
+        let dt = 0.025;
+        // At rest, then 0.3 degrees a sub-step, then slowing each sub-step.
+        let deg = |k: usize| match k {
+            0..40 => 10.0,
+            40..400 => 10.0 + 0.3 * (k - 40) as f64,
+            _ => 118.0 + 0.3 * (k - 400) as f64 - 0.001 * ((k - 400) * (k - 400)) as f64,
+        };
+        let mut trace = Trace::new(deg(0));
+        let mut whole = JointPath::hold(deg(0));
+        for k in 1..600 {
+            let t = k as f64 * dt;
+            trace.push(t, deg(k));
+            whole.points.push((t, deg(k)));
+            for back in [0.0, 0.01, 1.0, 2.5, RETREAT_S] {
+                assert_eq!(
+                    trace.recent_at(t - back),
+                    whole.at(t - back),
+                    "{t} s - {back}"
+                );
+            }
+        }
+        let kept = trace.finish();
+        // The rest and the steady run are lines; the slowing keeps every point.
+        let steady = kept
+            .points
+            .iter()
+            .filter(|p| p.0 > 1.0 && p.0 < 9.9)
+            .count();
+        assert_eq!(steady, 0, "{:?}", &kept.points[..6]);
+        assert!(kept.points.len() > 190 && kept.points.len() < 205);
+        for k in 0..600 {
+            let t = k as f64 * dt;
+            assert!((kept.at(t) - whole.at(t)).abs() < 1e-9, "{t} s");
+        }
+        // A joint that never moves keeps its start alone.
+        let mut still = Trace::new(5.0);
+        for k in 1..10 {
+            still.push(k as f64 * dt, 5.0);
+        }
+        assert_eq!(still.finish().points, vec![(0.0, 5.0)]);
+    }
 
     /// The field's gradient against central differences, away from the
     /// target (no fade) and with neighbours inside the envelope.
