@@ -50,6 +50,12 @@ pub(super) fn timed_move(
     };
     let mut tk = t;
     let mut last = from;
+    // The point of the last step and that step, pushed only where the
+    // next step goes another way: a grid path's runs of equal steps are
+    // one line at one speed (bench seed 0: 297 points of robot 1's, most
+    // of them on three lines), and fewer points are less memory and less
+    // to look up in every later check.
+    let mut pending: Option<(f64, JointAngles, (f64, f64))> = None;
     for &next in &cells[1..] {
         let dt = ((next.alpha - last.alpha).abs() / g.alpha_speed_dps)
             .max((next.beta - last.beta).abs() / g.beta_speed_dps);
@@ -59,12 +65,28 @@ pub(super) fn timed_move(
         if dt < 1e-4 {
             continue;
         }
+        let step = (next.alpha - last.alpha, next.beta - last.beta);
+        if let Some((tp, p, was)) = pending
+            && !same_step(was, step)
+        {
+            mv.alpha.points.push((tp, p.alpha));
+            mv.beta.points.push((tp, p.beta));
+        }
         tk += dt;
-        mv.alpha.points.push((tk, next.alpha));
-        mv.beta.points.push((tk, next.beta));
+        pending = Some((tk, next, step));
         last = next;
     }
+    if let Some((tp, p, _)) = pending {
+        mv.alpha.points.push((tp, p.alpha));
+        mv.beta.points.push((tp, p.beta));
+    }
     mv
+}
+
+/// Whether two grid steps (degrees) are the same but for rounding (the
+/// cells' angles are the start's plus whole degrees).
+fn same_step(a: (f64, f64), b: (f64, f64)) -> bool {
+    (a.0 - b.0).abs() < 1e-9 && (a.1 - b.1).abs() < 1e-9
 }
 
 /// Whether robot `i` moving along `mv` (from its first point on, then
@@ -155,6 +177,32 @@ mod tests {
     use crate::robot::RobotGeometry;
     use crate::trajectory::Trajectory;
     use crate::verify::{VerifyOptions, verify};
+
+    #[test]
+    fn a_timed_move_keeps_only_its_corners() {
+        let plane = FocalPlane::bench19();
+        let a = |alpha, beta| JointAngles::new(alpha, beta);
+        let from = a(100.25, 120.5);
+        // Ten alpha steps, five diagonal ones, a tiny one (dropped), three
+        // beta steps: grid cells off the whole degrees, as a search's are.
+        let mut cells: Vec<JointAngles> =
+            (0..=10).map(|k| a(100.25 + f64::from(k), 120.5)).collect();
+        cells.extend((1..=5).map(|k| a(110.25 + f64::from(k), 120.5 + f64::from(k))));
+        cells.push(a(115.25, 125.500_001));
+        cells.extend((1..=3).map(|k| a(115.25, 125.5 + f64::from(k))));
+        let mv = timed_move(&plane, 0, from, &cells, 2.0);
+        let times: Vec<f64> = mv.alpha.points.iter().map(|p| p.0).collect();
+        let step = 1.0 / 12.0;
+        let expected = [2.0, 2.0 + 10.0 * step, 2.0 + 15.0 * step, 2.0 + 18.0 * step];
+        assert_eq!(times.len(), expected.len(), "{times:?}");
+        for (t, e) in times.iter().zip(expected) {
+            assert!((t - e).abs() < 1e-9, "{times:?}");
+        }
+        assert_eq!(mv.alpha.points[1].1, 110.25);
+        assert_eq!(*mv.beta.points.last().unwrap(), (times[3], 128.5));
+        // Between its corners it moves as the cell-by-cell path does.
+        assert!((mv.alpha.at(2.0 + 3.5 * step) - 103.75).abs() < 1e-9);
+    }
 
     /// Poses every degree from `a` to `b` (both joints linear).
     fn line(a: JointAngles, b: JointAngles) -> Vec<JointAngles> {
