@@ -358,7 +358,7 @@ fn same_seed_same_plan_everywhere() {
     assert_eq!(plan_digest(&p), EXPECTED_HEX7_SEED_8);
 }
 
-const EXPECTED_HEX7_SEED_8: u64 = 0xc9ca_c71b_48b1_6b98;
+const EXPECTED_HEX7_SEED_8: u64 = 0x783c_3723_439d_cbf0;
 
 /// Straight finishes only shorten: on bench scenarios every robot arrives
 /// no later than without them, the plan still verifies, and the bench's

@@ -1,8 +1,10 @@
 //! Beyond the paper: **straight finishes**. Once every robot has a path,
 //! each one in turn (latest arrival first) may cut its waits short and
 //! leave its path at some time to go straight to its target, each joint at
-//! its full speed, if that keeps the margin to every robot and fiducial it
-//! can touch as they actually move. Nothing else changes, so a change can
+//! its full speed (or one joint after the other: a folded robot turns to
+//! its target's alpha while a neighbour clears the room it deploys into),
+//! if that keeps the margin to every robot and fiducial it can touch as
+//! they actually move. Nothing else changes, so a change can
 //! only bring the robot in earlier, and the plan stays as safe as each
 //! check; the whole plan is verified independently afterwards anyway.
 //!
@@ -154,9 +156,9 @@ impl Shortener<'_> {
         None
     }
 
-    /// The earliest-arriving straight finish of robot `i` that keeps the
-    /// margin, if one arrives at least [`MIN_GAIN_S`] before `due` (s),
-    /// with its arrival (s).
+    /// The earliest-arriving finish of robot `i` that keeps the margin,
+    /// if one arrives at least [`MIN_GAIN_S`] before `due` (s), with its
+    /// arrival (s).
     fn finish(
         &self,
         paths: &[RobotTrajectory],
@@ -169,19 +171,37 @@ impl Shortener<'_> {
         // Leave on the step grid (the field's paths have a point every
         // sub-step: too many to try each), before it is due.
         let last = own.end_s().min(due);
-        let straight_s = |a: JointAngles| {
-            ((target.alpha - a.alpha).abs() / g.alpha_speed_dps)
-                .max((target.beta - a.beta).abs() / g.beta_speed_dps)
-        };
-        let mut options: Vec<(f64, f64)> = (0..)
+        let mut options: Vec<(f64, f64, Finish)> = (0..)
             .map(|k| k as f64 * self.step_s)
             .take_while(|&t| t < last)
-            .map(|t| (t + straight_s(own.at(t)), t))
-            .filter(|&(arrive, _)| arrive < due - MIN_GAIN_S)
+            .flat_map(|t| {
+                let from = own.at(t);
+                let (da, db) = (
+                    (target.alpha - from.alpha).abs() / g.alpha_speed_dps,
+                    (target.beta - from.beta).abs() / g.beta_speed_dps,
+                );
+                // One joint after the other only where both move (else it
+                // is the straight finish).
+                let staged = da > 0.0 && db > 0.0;
+                [
+                    (t + da.max(db), t, Finish::Straight),
+                    (t + da + db, t, Finish::AlphaFirst),
+                    (t + da + db, t, Finish::BetaFirst),
+                ]
+                .into_iter()
+                .filter(move |o| staged || o.2 == Finish::Straight)
+            })
+            .filter(|&(arrive, _, _)| arrive < due - MIN_GAIN_S)
             .collect();
-        options.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-        options.into_iter().find_map(|(_, t1)| {
-            let path = finished(own, t1, target, g.alpha_speed_dps, g.beta_speed_dps);
+        // Earliest arrival first; then the earliest departure, the straight
+        // finish before the staged ones.
+        options.sort_by(|a, b| {
+            a.0.total_cmp(&b.0)
+                .then(a.1.total_cmp(&b.1))
+                .then(a.2.cmp(&b.2))
+        });
+        options.into_iter().find_map(|(_, t1, how)| {
+            let path = finished(own, t1, target, g.alpha_speed_dps, g.beta_speed_dps, how);
             let arrival = path.end_s();
             self.clear(paths, i, &path, t1).then_some((path, arrival))
         })
@@ -310,28 +330,54 @@ fn pulled_in(own: &RobotTrajectory, h0: f64, h1: f64, cut: f64) -> RobotTrajecto
     }
 }
 
-/// Robot `i`'s path up to `t1` (s), then straight to `target`, each joint
-/// at its full speed (degrees per second).
+/// How a finish goes to the target, each joint at its full speed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Finish {
+    /// Both joints at once.
+    Straight,
+    /// The first arm turns, then the second moves: a robot folded next to
+    /// a neighbour still deploying turns to its target's alpha while the
+    /// neighbour clears the room it deploys into.
+    AlphaFirst,
+    /// The second arm moves, then the first turns.
+    BetaFirst,
+}
+
+/// Robot `i`'s path up to `t1` (s), then to `target` as `how` says, each
+/// joint at its full speed (degrees per second).
 fn finished(
     own: &RobotTrajectory,
     t1: f64,
     target: JointAngles,
     alpha_dps: f64,
     beta_dps: f64,
+    how: Finish,
 ) -> RobotTrajectory {
-    let joint = |path: &JointPath, to: f64, dps: f64| {
-        let from = path.at(t1);
+    let from = own.at(t1);
+    let (da, db) = (
+        (target.alpha - from.alpha).abs() / alpha_dps,
+        (target.beta - from.beta).abs() / beta_dps,
+    );
+    // When each joint starts after t1 (s).
+    let (wait_a, wait_b) = match how {
+        Finish::Straight => (0.0, 0.0),
+        Finish::AlphaFirst => (0.0, da),
+        Finish::BetaFirst => (db, 0.0),
+    };
+    let joint = |path: &JointPath, from: f64, to: f64, d: f64, wait: f64| {
         let mut points = up_to(path, t1);
-        let d = (to - from).abs();
-        if d > 0.0 {
-            points.push((t1 + (d / dps).max(TIME_EPS_S), to));
+        if to != from {
+            if wait > TIME_EPS_S {
+                points.push((t1 + wait, from));
+            }
+            points.push((t1 + wait + d.max(TIME_EPS_S), to));
         }
         JointPath { points }
     };
     RobotTrajectory {
         robot: own.robot,
-        alpha: joint(&own.alpha, target.alpha, alpha_dps),
-        beta: joint(&own.beta, target.beta, beta_dps),
+        alpha: joint(&own.alpha, from.alpha, target.alpha, da, wait_a),
+        beta: joint(&own.beta, from.beta, target.beta, db, wait_b),
     }
 }
 
@@ -511,5 +557,49 @@ mod tests {
             .unwrap();
         assert!(left_s > 20.0);
         assert!(shortened[0].end_s() >= left_s);
+    }
+
+    #[test]
+    fn a_staged_finish_moves_one_joint_then_the_other() {
+        let (plane, start, target) = two();
+        let g = &plane.geometry;
+        let own = through(&plane, 0, &[start], 0.0);
+        let (da, db) = (60.0 / g.alpha_speed_dps, 180.0 / g.beta_speed_dps);
+        let path = finished(
+            &own,
+            2.0,
+            target,
+            g.alpha_speed_dps,
+            g.beta_speed_dps,
+            Finish::AlphaFirst,
+        );
+        assert_eq!(path.at(2.0 + da), JointAngles::new(60.0, 180.0));
+        assert!((path.end_s() - (2.0 + da + db)).abs() < 1e-9);
+        assert_eq!(path.at(f64::INFINITY), target);
+        let path = finished(
+            &own,
+            2.0,
+            target,
+            g.alpha_speed_dps,
+            g.beta_speed_dps,
+            Finish::BetaFirst,
+        );
+        assert_eq!(path.at(2.0 + db), JointAngles::new(0.0, 0.0));
+        assert!((path.end_s() - (2.0 + da + db)).abs() < 1e-9);
+        let path = finished(
+            &own,
+            2.0,
+            target,
+            g.alpha_speed_dps,
+            g.beta_speed_dps,
+            Finish::Straight,
+        );
+        assert!((path.end_s() - (2.0 + da.max(db))).abs() < 1e-9);
+        for how in [Finish::Straight, Finish::AlphaFirst, Finish::BetaFirst] {
+            let path = finished(&own, 2.0, target, g.alpha_speed_dps, g.beta_speed_dps, how);
+            assert!(path.alpha.max_speed_dps() <= g.alpha_speed_dps * (1.0 + 1e-9));
+            assert!(path.beta.max_speed_dps() <= g.beta_speed_dps * (1.0 + 1e-9));
+            assert_eq!(path.at(2.0), start);
+        }
     }
 }
