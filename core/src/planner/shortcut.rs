@@ -245,12 +245,27 @@ impl Shortener<'_> {
                     .filter(|&k| Some(k) != first),
             )
             .all(|k| {
-                let end = end_i.max(paths[k].end_s());
+                let end_k = paths[k].end_s();
+                let end = end_i.max(end_k);
                 let (mine, theirs) = (Cursor::new(path), Cursor::new(&paths[k]));
+                // Past the end of its path a robot stands still: its
+                // capsule once (the same bits as every time).
+                let (mine_still, theirs_still) = (
+                    plane.capsule(i, path.at(end_i)),
+                    plane.capsule(k, paths[k].at(end_k)),
+                );
                 let ok = keeps(self.speed[k] + v_i, end, &|t| {
-                    plane
-                        .capsule(i, mine.at(t))
-                        .clearance(&plane.capsule(k, theirs.at(t)))
+                    let c_i = if t >= end_i {
+                        mine_still
+                    } else {
+                        plane.capsule(i, mine.at(t))
+                    };
+                    let c_k = if t >= end_k {
+                        theirs_still
+                    } else {
+                        plane.capsule(k, theirs.at(t))
+                    };
+                    c_i.clearance(&c_k)
                 });
                 if !ok {
                     self.blocker.set(Some(k));
