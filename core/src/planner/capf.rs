@@ -21,8 +21,6 @@
 //! the margin, so the motion between sub-steps cannot close the gap either;
 //! the independent verifier confirms every plan.
 
-use std::collections::VecDeque;
-
 use glam::DVec2;
 
 use super::completeness::Weights;
@@ -385,9 +383,9 @@ struct Trace {
     pending: Option<(f64, f64)>,
     /// How many points came.
     count: usize,
-    /// The points of the last [`RETREAT_S`] and the one before them (from
-    /// time 0 until then).
-    recent: VecDeque<(f64, f64)>,
+    /// The points of the last [`RETREAT_S`] and the one before them, and
+    /// up to 64 earlier ones (from time 0 until then).
+    recent: Vec<(f64, f64)>,
 }
 
 impl Trace {
@@ -397,7 +395,7 @@ impl Trace {
             kept: vec![(0.0, deg)],
             pending: None,
             count: 1,
-            recent: VecDeque::from([(0.0, deg)]),
+            recent: vec![(0.0, deg)],
         }
     }
 
@@ -413,26 +411,20 @@ impl Trace {
         }
         self.pending = Some((t, deg));
         self.count += 1;
-        self.recent.push_back((t, deg));
+        self.recent.push((t, deg));
         // Looks back never go earlier than RETREAT_S before the latest
-        // point: the points before the last one at or before then go.
-        while self.recent.len() > 2 && self.recent[1].0 <= t - RETREAT_S {
-            self.recent.pop_front();
+        // point: the points before the last one at or before then go (in
+        // batches, so that each point is moved about once).
+        let old = self.recent.partition_point(|p| p.0 <= t - RETREAT_S);
+        if old > 64 {
+            self.recent.drain(..old - 1);
         }
     }
 
     /// The angle at time `t` (s), no more than [`RETREAT_S`] before the
     /// latest point: as [`JointPath::at`] on the whole path.
     fn recent_at(&self, t: f64) -> f64 {
-        let r = &self.recent;
-        match r.partition_point(|&(pt, _)| pt <= t) {
-            0 => r[0].1,
-            k if k == r.len() => r[k - 1].1,
-            k => {
-                let ((t0, a0), (t1, a1)) = (r[k - 1], r[k]);
-                a0 + (a1 - a0) * (t - t0) / (t1 - t0)
-            }
-        }
+        crate::trajectory::angle_at(&self.recent, t)
     }
 
     /// The path: the kept points and the last one, and a single point for

@@ -580,41 +580,30 @@ mod tests {
         let g = &plane.geometry;
         let own = through(&plane, 0, &[start], 0.0);
         let (da, db) = (60.0 / g.alpha_speed_dps, 180.0 / g.beta_speed_dps);
-        let path = finished(
-            &own,
-            2.0,
-            target,
-            g.alpha_speed_dps,
-            g.beta_speed_dps,
-            Finish::AlphaFirst,
-        );
-        assert_eq!(path.at(2.0 + da), JointAngles::new(60.0, 180.0));
-        assert!((path.end_s() - (2.0 + da + db)).abs() < 1e-9);
-        assert_eq!(path.at(f64::INFINITY), target);
-        let path = finished(
-            &own,
-            2.0,
-            target,
-            g.alpha_speed_dps,
-            g.beta_speed_dps,
-            Finish::BetaFirst,
-        );
-        assert_eq!(path.at(2.0 + db), JointAngles::new(0.0, 0.0));
-        assert!((path.end_s() - (2.0 + da + db)).abs() < 1e-9);
-        let path = finished(
-            &own,
-            2.0,
-            target,
-            g.alpha_speed_dps,
-            g.beta_speed_dps,
-            Finish::Straight,
-        );
-        assert!((path.end_s() - (2.0 + da.max(db))).abs() < 1e-9);
-        for how in [Finish::Straight, Finish::AlphaFirst, Finish::BetaFirst] {
+        // How, where it is when the first joint is done, and its arrival.
+        let cases = [
+            (Finish::Straight, None, 2.0 + da.max(db)),
+            (
+                Finish::AlphaFirst,
+                Some((da, JointAngles::new(60.0, 180.0))),
+                2.0 + da + db,
+            ),
+            (
+                Finish::BetaFirst,
+                Some((db, JointAngles::new(0.0, 0.0))),
+                2.0 + da + db,
+            ),
+        ];
+        for (how, halfway, arrival) in cases {
             let path = finished(&own, 2.0, target, g.alpha_speed_dps, g.beta_speed_dps, how);
+            assert_eq!(path.at(2.0), start);
+            if let Some((after, angles)) = halfway {
+                assert_eq!(path.at(2.0 + after), angles, "{how:?}");
+            }
+            assert!((path.end_s() - arrival).abs() < 1e-9, "{how:?}");
+            assert_eq!(path.at(f64::INFINITY), target);
             assert!(path.alpha.max_speed_dps() <= g.alpha_speed_dps * (1.0 + 1e-9));
             assert!(path.beta.max_speed_dps() <= g.beta_speed_dps * (1.0 + 1e-9));
-            assert_eq!(path.at(2.0), start);
         }
     }
 }

@@ -34,15 +34,7 @@ impl JointPath {
     /// The angle (degrees) at time `t` (s): linear between points, the first
     /// point's angle before it, the last one's after.
     pub fn at(&self, t: f64) -> f64 {
-        let p = &self.points;
-        match p.partition_point(|&(pt, _)| pt <= t) {
-            0 => p[0].1,
-            k if k == p.len() => p[k - 1].1,
-            k => {
-                let ((t0, a0), (t1, a1)) = (p[k - 1], p[k]);
-                a0 + (a1 - a0) * (t - t0) / (t1 - t0)
-            }
-        }
+        angle_at(&self.points, t)
     }
 
     /// The time of the last point (s).
@@ -75,6 +67,21 @@ impl JointPath {
             return Err(format!("times do not increase at point {}", k + 1));
         }
         Ok(())
+    }
+}
+
+/// The angle (degrees) at time `t` (s) on a path's `points` (time s,
+/// angle deg; at least one): linear between points, the first point's
+/// angle before it, the last one's after.
+pub(crate) fn angle_at(points: &[(f64, f64)], t: f64) -> f64 {
+    let p = points;
+    match p.partition_point(|&(pt, _)| pt <= t) {
+        0 => p[0].1,
+        k if k == p.len() => p[k - 1].1,
+        k => {
+            let ((t0, a0), (t1, a1)) = (p[k - 1], p[k]);
+            a0 + (a1 - a0) * (t - t0) / (t1 - t0)
+        }
     }
 }
 
