@@ -65,6 +65,19 @@ fn orient(a: DVec2, b: DVec2, c: DVec2) -> f64 {
     (b - a).perp_dot(c - a)
 }
 
+/// Whether two segments, each `len` mm long, are certainly `d` mm apart
+/// or more: each point of a segment lies within `len / 2` of its
+/// midpoint, so the segments are at least the midpoints' distance less
+/// `len` apart. A cheap test before [`segment_distance`], which it skips
+/// only where that one's answer is known (with 1e-9 mm to spare for
+/// rounding): half the field's time went to exact distances between arms
+/// far apart.
+#[inline]
+pub fn segments_apart(s: Segment, t: Segment, len: f64, d: f64) -> bool {
+    let reach = len + d + 1e-9;
+    ((s.a + s.b) - (t.a + t.b)).length_squared() >= 4.0 * reach * reach
+}
+
 /// The exact distance (mm) between two segments in the plane.
 ///
 /// In 2D the closest pair of points of two non-crossing segments always
@@ -149,7 +162,36 @@ mod tests {
     #[cfg(target_arch = "wasm32")]
     use wasm_bindgen_test::wasm_bindgen_test as test;
 
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
     use super::*;
+
+    #[test]
+    fn segments_apart_by_their_midpoints_are_apart() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let len = 10.0;
+        let (mut apart_seen, mut near_seen) = (0, 0);
+        for _ in 0..20_000 {
+            let mut seg = || {
+                let a = DVec2::new(rng.random_range(-30.0..30.0), rng.random_range(-30.0..30.0));
+                let dir = rng.random_range(0.0..360.0_f64).to_radians();
+                Segment::new(a, a + len * DVec2::new(dir.cos(), dir.sin()))
+            };
+            let (s, t) = (seg(), seg());
+            let d = rng.random_range(0.0..8.0);
+            if segments_apart(s, t, len, d) {
+                assert!(segment_distance(s, t) >= d);
+                apart_seen += 1;
+            } else if segment_distance(s, t) < d {
+                near_seen += 1;
+            }
+        }
+        assert!(
+            apart_seen > 1000 && near_seen > 100,
+            "{apart_seen} {near_seen}"
+        );
+    }
 
     fn seg(ax: f64, ay: f64, bx: f64, by: f64) -> Segment {
         Segment::new(DVec2::new(ax, ay), DVec2::new(bx, by))

@@ -106,6 +106,11 @@ impl RobotGeometry {
         }
     }
 
+    /// The length of the second arm's collision segment (mm).
+    pub fn collision_len_mm(&self) -> f64 {
+        self.collision_end_mm - self.collision_start_mm
+    }
+
     /// The collision segment of a robot with its base at `base` (mm), from
     /// the unit vectors of its first arm (`alpha`) and of its second arm
     /// (`alpha + beta`): for callers that have them at hand.

@@ -25,7 +25,7 @@ use glam::DVec2;
 
 use super::completeness::Weights;
 use super::{CapfParams, RobotOutcome};
-use crate::collision::{Capsule, Segment, closest_points};
+use crate::collision::{Capsule, closest_points, segments_apart};
 use crate::focal_plane::FocalPlane;
 use crate::robot::JointAngles;
 use crate::trajectory::{JointPath, RobotTrajectory};
@@ -57,19 +57,6 @@ const RETREAT_S: f64 = 4.0;
 /// before it heads for its target again.
 const YIELD_S: f64 = 8.0;
 const YIELD_HOLD_S: f64 = 1.0;
-
-/// Whether two collision segments, each `len` mm long, are certainly `d`
-/// mm apart or more: each point of a segment lies within `len / 2` of its
-/// midpoint, so the segments are at least the midpoints' distance less
-/// `len` apart. A cheap test before the exact one, which it skips only
-/// where the exact one's answer is known (with 1e-9 mm to spare for
-/// rounding): half the field's time went to exact distances between arms
-/// far apart.
-#[inline]
-fn apart(s: Segment, t: Segment, len: f64, d: f64) -> bool {
-    let reach = len + d + 1e-9;
-    ((s.a + s.b) - (t.a + t.b)).length_squared() >= 4.0 * reach * reach
-}
 
 fn perp(v: DVec2) -> DVec2 {
     DVec2::new(-v.y, v.x)
@@ -115,7 +102,7 @@ pub(crate) fn run(
     let mut last_rate = vec![(0.0f64, 0.0f64); n];
     let mut capsules: Vec<Capsule> = (0..n).map(|i| plane.capsule(i, angles[i])).collect();
     let d_env = p.envelope_mm;
-    let len = g.collision_end_mm - g.collision_start_mm;
+    let len = g.collision_len_mm();
     // Segments this far apart keep the hold margin between their capsules.
     let hold_mm = p.hold_margin_mm + 2.0 * g.collision_buffer_mm;
     let steps = (p.max_time_s / dt).ceil() as usize;
@@ -175,7 +162,7 @@ pub(crate) fn run(
             // joint alone, if that is allowed.
             let allowed = |next: JointAngles, capsule: &Capsule| {
                 plane.neighbours(i).iter().all(|&k| {
-                    if apart(capsule.segment, capsules[k].segment, len, hold_mm) {
+                    if segments_apart(capsule.segment, capsules[k].segment, len, hold_mm) {
                         return true;
                     }
                     let after = capsule.clearance(&capsules[k]);
@@ -343,9 +330,9 @@ pub(crate) fn field(
     let own = pose.segment;
     let fade = (da.abs().max(db.abs()) / REPULSION_FADE_DEG).min(1.0);
     let (d_env2, d_safe2) = (p.envelope_mm.powi(2), p.safety_mm.powi(2));
-    let len = plane.geometry.collision_end_mm - plane.geometry.collision_start_mm;
+    let len = plane.geometry.collision_len_mm();
     for &k in plane.neighbours(i) {
-        if apart(own, capsules[k].segment, len, p.envelope_mm) {
+        if segments_apart(own, capsules[k].segment, len, p.envelope_mm) {
             continue;
         }
         let (pi, pk) = closest_points(own, capsules[k].segment);
@@ -448,32 +435,6 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
-
-    #[test]
-    fn segments_apart_by_their_midpoints_are_apart() {
-        let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let len = 10.0;
-        let (mut apart_seen, mut near_seen) = (0, 0);
-        for _ in 0..20_000 {
-            let mut seg = || {
-                let a = DVec2::new(rng.random_range(-30.0..30.0), rng.random_range(-30.0..30.0));
-                let dir = rng.random_range(0.0..360.0_f64).to_radians();
-                Segment::new(a, a + len * DVec2::new(dir.cos(), dir.sin()))
-            };
-            let (s, t) = (seg(), seg());
-            let d = rng.random_range(0.0..8.0);
-            if apart(s, t, len, d) {
-                assert!(crate::collision::segment_distance(s, t) >= d);
-                apart_seen += 1;
-            } else if crate::collision::segment_distance(s, t) < d {
-                near_seen += 1;
-            }
-        }
-        assert!(
-            apart_seen > 1000 && near_seen > 100,
-            "{apart_seen} {near_seen}"
-        );
-    }
 
     #[test]
     fn a_trace_keeps_where_the_speed_changes_and_looks_back_as_the_whole_path() {
