@@ -143,9 +143,13 @@ pub(crate) fn resolve(
             .filter(|&i| plane.robots[i].enabled)
             .collect();
         let mut found = find_attempt(plane, angles, targets, &seeds, margin_mm);
-        if found.is_none() {
-            // No fold-and-deploy from here: send whoever can go straight to
-            // its target, then try again from the new configuration.
+        // No fold-and-deploy from here: send whoever can go straight to
+        // its target, then try again from the new configuration. Not for a
+        // cluster too large to attempt whole: the partial attempt that
+        // follows folds those robots again (`csa plan --layout hex:5000
+        // --seed 0`: 61.8 s of coordination and 5000 of 5000 robots without
+        // the straight waves, 79.3 s and 4998 with them).
+        if found.is_none() && enabled.len() <= MAX_CLUSTER {
             let direct = straight_waves(plane, angles, targets, &enabled, margin_mm);
             if !direct.is_empty() {
                 apply(&direct, paths, angles, &mut history, arrival_s, &mut report);
@@ -591,7 +595,7 @@ fn run_move(
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     #[cfg(target_arch = "wasm32")]
     use wasm_bindgen_test::wasm_bindgen_test as test;
 
@@ -605,7 +609,7 @@ mod tests {
     /// The waves from `start`, each starting when the one before has
     /// ended: where the robots end, and the verifier's report on their
     /// paths.
-    fn run_and_verify(
+    pub(super) fn run_and_verify(
         plane: &FocalPlane,
         start: &[JointAngles],
         waves: &[Wave],

@@ -69,10 +69,10 @@ pub(super) fn retract(
     // a robot back into the room just made); the second, this order fails.
     let mut seen = std::collections::HashSet::new();
     let mut plain = false;
-    // The robot the last make-way move was for, and those it no longer
-    // serves.
-    let mut served = None;
-    let mut first = None;
+    // The robots the last make-way moves were for, and those they no
+    // longer serve.
+    let mut served: Vec<usize> = Vec::new();
+    let mut first: Vec<usize> = Vec::new();
     let mut banned = vec![false; plane.len()];
     let mut waves = Vec::new();
     let mut in_cluster = vec![false; plane.len()];
@@ -92,15 +92,19 @@ pub(super) fn retract(
             return (waves, true);
         }
         if !seen.insert(fingerprint(cluster, angles)) {
-            match (plain, scope, served) {
+            match (plain, scope, served.is_empty()) {
                 (false, _, _) => plain = true,
                 // A robot that neighbours keep making way for in vain
                 // would keep the others waiting for ever: make-way moves
                 // skip it from now on.
-                (true, Scope::AsMany, Some(i)) => banned[i] = true,
+                (true, Scope::AsMany, false) => {
+                    for &i in &served {
+                        banned[i] = true;
+                    }
+                }
                 (true, _, _) => return (waves, false),
             }
-            served = None;
+            served.clear();
             seen.clear();
         }
         let fold = |i: usize| {
@@ -129,64 +133,88 @@ pub(super) fn retract(
             .collect();
         // The robot a neighbour just made way for goes first: otherwise
         // the neighbour may take the room back before it moves.
-        let mut moves = match first.take() {
-            Some(i) if todo.contains(&i) => wave(plane, angles, &[i], fold, margin_mm),
-            _ => Vec::new(),
-        };
+        let firsts: Vec<usize> = std::mem::take(&mut first)
+            .into_iter()
+            .filter(|i| todo.contains(i))
+            .collect();
+        let mut moves = wave(plane, angles, &firsts, fold, margin_mm);
         if moves.is_empty() {
             moves = wave(plane, angles, &free_disc, fold, margin_mm);
         }
         // Nobody free to go: one robot folds across an arm that reaches
-        // into its disc, provided that arm can still retract afterwards.
+        // into its disc, provided that arm can still retract afterwards,
+        // at every stuck spot at once (see `Near`).
         if moves.is_empty() {
-            moves = fold_across(
+            let mut near = Near::new(plane.len());
+            while let Some((j, path)) = fold_across(
                 plane,
                 angles,
-                &todo,
+                &near.outside(&todo),
                 disc,
                 (!plain).then_some(aim),
                 margin_mm,
-            )
-            .into_iter()
-            .collect();
+            ) {
+                near.mark(plane, j);
+                moves.push((j, path));
+            }
         }
         if moves.is_empty() {
             moves = wave(plane, angles, &todo, fold, margin_mm);
         }
         if moves.is_empty() {
-            let servable: Vec<usize> = todo.iter().copied().filter(|&i| !banned[i]).collect();
             // Nearby poses first, then farther ones for neighbours that are
             // not folded (two unfolded arms barring each other: one goes
-            // well out of the other's way).
-            let aside = make_way(plane, angles, &servable, &in_cluster, margin_mm, false)
-                .or_else(|| make_way(plane, angles, &servable, &in_cluster, margin_mm, true));
-            moves = match aside {
-                Some((i, aside)) => {
-                    served = Some(i);
-                    first = Some(i);
-                    aside
-                }
+            // well out of the other's way); at every stuck spot at once.
+            let mut near = Near::new(plane.len());
+            let mut aside = Vec::new();
+            loop {
+                let servable: Vec<usize> = near
+                    .outside(&todo)
+                    .into_iter()
+                    .filter(|&i| !banned[i])
+                    .collect();
+                let aside_for = |wide| {
+                    make_way(
+                        plane,
+                        angles,
+                        &servable,
+                        &in_cluster,
+                        &near,
+                        margin_mm,
+                        wide,
+                    )
+                };
+                let Some((i, j, path)) = aside_for(false).or_else(|| aside_for(true)) else {
+                    break;
+                };
+                near.mark(plane, i);
+                near.mark(plane, j);
+                first.push(i);
+                aside.push((j, path));
+            }
+            moves = if !aside.is_empty() {
+                served.clone_from(&first);
+                aside
+            } else {
                 // No neighbour can step aside either (two arms barring
                 // each other's retraction, bench-like pairs on a 500-robot
                 // plane): those that can retract part way do, each beta a
                 // grid step or more nearer 180 degrees, which may free the
                 // other.
-                None => {
-                    let part = wave(plane, angles, &todo, |_| Goal::Partly, margin_mm);
-                    if part.is_empty() {
-                        // Two arms each in the other's way: a search over
-                        // both at once.
-                        let Some(pair) = barring_pair(plane, angles, &todo, margin_mm) else {
-                            return (waves, false);
-                        };
-                        for wave in pair {
-                            advance(angles, &wave);
-                            waves.push(wave);
-                        }
-                        continue;
+                let part = wave(plane, angles, &todo, |_| Goal::Partly, margin_mm);
+                if part.is_empty() {
+                    // Two arms each in the other's way: a search over
+                    // both at once.
+                    let Some(pair) = barring_pair(plane, angles, &todo, margin_mm) else {
+                        return (waves, false);
+                    };
+                    for wave in pair {
+                        advance(angles, &wave);
+                        waves.push(wave);
                     }
-                    part
+                    continue;
                 }
+                part
             };
         }
         advance(angles, &moves);
@@ -312,9 +340,10 @@ fn make_way(
     angles: &[JointAngles],
     stuck: &[usize],
     cluster: &[bool],
+    near: &Near,
     margin_mm: f64,
     wide: bool,
-) -> Option<(usize, Wave)> {
+) -> Option<(usize, usize, Vec<JointAngles>)> {
     let g = &plane.geometry;
     let reach = fold_disc_mm(plane) + margin_mm + g.collision_end_mm;
     // Candidate moves (degrees), nearest first.
@@ -334,6 +363,7 @@ fn make_way(
         let arm = plane.capsule(i, angles[i]).segment;
         for &j in plane.neighbours(i) {
             if !cluster[j]
+                || near.0[j]
                 || (wide && angles[j].beta == 180.0)
                 || point_segment_distance(plane.robots[j].base, arm) > reach
                 || !reachable_without(plane, i, angles, Goal::Retracted, margin_mm, j)
@@ -370,12 +400,38 @@ fn make_way(
                     continue;
                 }
                 if let Some(path) = search(plane, j, angles, Goal::Exact(goal), margin_mm) {
-                    return Some((i, vec![(j, path)]));
+                    return Some((i, j, path));
                 }
             }
         }
     }
     None
+}
+
+/// The robots within two neighbours of those chosen for a wave's dead
+/// ends so far: a choice made for robot j reads the angles of j's
+/// neighbours and of theirs, so a robot outside every chosen one's mark
+/// can be chosen in the same wave without invalidating any earlier choice.
+struct Near(Vec<bool>);
+
+impl Near {
+    fn new(n: usize) -> Self {
+        Self(vec![false; n])
+    }
+
+    fn mark(&mut self, plane: &FocalPlane, j: usize) {
+        self.0[j] = true;
+        for &k in plane.neighbours(j) {
+            self.0[k] = true;
+            for &l in plane.neighbours(k) {
+                self.0[l] = true;
+            }
+        }
+    }
+
+    fn outside(&self, robots: &[usize]) -> Vec<usize> {
+        robots.iter().copied().filter(|&i| !self.0[i]).collect()
+    }
 }
 
 /// One wave: among `candidates` (in order of precedence), the robots that
@@ -443,6 +499,89 @@ mod tests {
     use wasm_bindgen_test::wasm_bindgen_test as test;
 
     use super::*;
+    use rand::RngExt;
+
+    /// Two copies of one dead end far apart on a plane (two unfolded arms,
+    /// each reaching into the other's fold disc, among folded robots)
+    /// retract in as many waves as one alone: each is resolved where it is
+    /// without waiting for the other (one fold across each per wave used
+    /// to take twice the waves). The waves, run one after the other,
+    /// verify.
+    #[test]
+    fn far_apart_dead_ends_are_resolved_in_the_same_waves() {
+        let layout = crate::layout::Layout::named("hex:500").unwrap().unwrap();
+        let plane = FocalPlane::new(&layout, crate::robot::RobotGeometry::paper_bench());
+        assert!(plane.fiducials.is_empty());
+        let base = |i: usize| plane.robots[i].base;
+        let a = (0..plane.len())
+            .min_by(|&x, &y| base(x).length().total_cmp(&base(y).length()))
+            .unwrap();
+        let b = plane.adjacent(a)[0];
+        // The same robot 100 mm or more away: a lattice translation that
+        // maps a's neighbours and theirs onto robots too.
+        let at = |p: glam::DVec2| (0..plane.len()).find(|&k| base(k).distance(p) < 1e-6);
+        let copy = |i: usize, d: glam::DVec2| at(base(i) + d);
+        let ring2: Vec<usize> = std::iter::once(a)
+            .chain(plane.neighbours(a).iter().copied())
+            .flat_map(|k| plane.neighbours(k).iter().copied())
+            .collect();
+        let d = (0..plane.len())
+            .map(|k| base(k) - base(a))
+            .find(|d| d.length() > 100.0 && ring2.iter().all(|&k| copy(k, *d).is_some()))
+            .unwrap();
+        let (a2, b2) = (copy(a, d).unwrap(), copy(b, d).unwrap());
+        let margin = 0.1;
+        let disc = fold_disc_mm(&plane) + margin;
+        let folded = vec![JointAngles::new(0.0, 180.0); plane.len()];
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let retraction = |angles: &[JointAngles], cluster: &[usize]| {
+            let mut angles = angles.to_vec();
+            let aim: Vec<f64> = angles.iter().map(|x| x.alpha).collect();
+            super::super::search::forget();
+            let (waves, done) = retract(&plane, &mut angles, cluster, &aim, margin, Scope::Whole);
+            super::super::search::forget();
+            (waves, done)
+        };
+        let mut found = 0;
+        for _ in 0..4000 {
+            let mut one = folded.clone();
+            for i in [a, b] {
+                one[i] =
+                    JointAngles::new(rng.random_range(0.0..360.0), rng.random_range(0.0..360.0));
+            }
+            let reaches = |i: usize, j: usize| {
+                point_segment_distance(base(j), plane.capsule(i, one[i]).segment) < disc
+            };
+            let clear = [a, b].iter().all(|&i| {
+                plane.neighbours(i).iter().all(|&k| {
+                    plane
+                        .capsule(i, one[i])
+                        .clearance(&plane.capsule(k, one[k]))
+                        >= margin
+                })
+            });
+            if !(clear && reaches(a, b) && reaches(b, a)) {
+                continue;
+            }
+            let (waves, done) = retraction(&one, &[a, b]);
+            if !done {
+                continue;
+            }
+            let mut two = one.clone();
+            two[a2] = one[a];
+            two[b2] = one[b];
+            let (both, done) = retraction(&two, &[a, b, a2, b2]);
+            assert!(done, "{:?} {:?}", one[a], one[b]);
+            assert_eq!(both.len(), waves.len(), "{:?} {:?}", one[a], one[b]);
+            let (_, report) = super::super::tests::run_and_verify(&plane, &two, &both);
+            assert!(report.ok, "{:?}", report.violations);
+            found += 1;
+            if found == 5 {
+                break;
+            }
+        }
+        assert_eq!(found, 5);
+    }
 
     #[test]
     fn a_detour_is_what_a_retraction_leaves_of_its_aim_beyond_a_free_one() {
