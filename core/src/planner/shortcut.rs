@@ -217,20 +217,26 @@ impl Shortener<'_> {
         let plane = self.plane;
         let margin_mm = self.margin_mm;
         let v_i = speed_of(plane, path);
-        let keeps = |v: f64, end: f64, clearance: &dyn Fn(f64) -> f64| {
+        let end_i = path.end_s();
+        // `other`: the other robot's top arm-point speed (mm/s) and when
+        // its path ends (s). A robot past its path's end stands still for
+        // good, so from then on only the other's speed bounds the step
+        // (half the samples against a neighbour that has arrived).
+        let keeps = |other: (f64, f64), clearance: &dyn Fn(f64) -> f64| {
+            let end = end_i.max(other.1);
             let mut t = t1;
             loop {
                 let c = clearance(t);
                 if c < margin_mm {
                     return false;
                 }
+                let v = if t < end_i { v_i } else { 0.0 } + if t < other.1 { other.0 } else { 0.0 };
                 if t >= end || v == 0.0 {
                     return true;
                 }
                 t = (t + (c - margin_mm / 2.0).max(MIN_STEP_MM) / v).min(end);
             }
         };
-        let end_i = path.end_s();
         // The robot that barred the last change is the likeliest to bar
         // this one: checked first, a failing change fails fast.
         let blocker = self.blocker.get();
@@ -246,7 +252,6 @@ impl Shortener<'_> {
             )
             .all(|k| {
                 let end_k = paths[k].end_s();
-                let end = end_i.max(end_k);
                 let (mine, theirs) = (Cursor::new(path), Cursor::new(&paths[k]));
                 // Past the end of its path a robot stands still: its
                 // capsule once (the same bits as every time).
@@ -254,7 +259,7 @@ impl Shortener<'_> {
                     plane.capsule(i, path.at(end_i)),
                     plane.capsule(k, paths[k].at(end_k)),
                 );
-                let ok = keeps(self.speed[k] + v_i, end, &|t| {
+                let ok = keeps((self.speed[k], end_k), &|t| {
                     let c_i = if t >= end_i {
                         mine_still
                     } else {
@@ -275,7 +280,7 @@ impl Shortener<'_> {
             && plane.fiducials_near(i).iter().all(|&f| {
                 let circle = plane.fiducials[f].circle;
                 let mine = Cursor::new(path);
-                keeps(v_i, end_i, &|t| {
+                keeps((0.0, end_i), &|t| {
                     plane.capsule(i, mine.at(t)).clearance_to_circle(&circle)
                 })
             })
