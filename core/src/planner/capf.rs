@@ -401,9 +401,14 @@ impl Trace {
         self.recent.push((t, deg));
         // Looks back never go earlier than RETREAT_S before the latest
         // point: the points before the last one at or before then go (in
-        // batches, so that each point is moved about once).
-        let old = self.recent.partition_point(|p| p.0 <= t - RETREAT_S);
-        if old > 64 {
+        // batches, so that each point is moved about once). The times are
+        // ascending, so more than 64 of them are that old exactly when the
+        // 65th is: one comparison a push, where a binary search each time
+        // (its loads missing the cache) was an eighth of the planning at
+        // 2000 robots (`perf record csa plan --layout hex:2000`).
+        let limit = t - RETREAT_S;
+        if self.recent.get(64).is_some_and(|p| p.0 <= limit) {
+            let old = self.recent.partition_point(|p| p.0 <= limit);
             self.recent.drain(..old - 1);
         }
     }
