@@ -131,8 +131,8 @@ pub(super) fn retract(
                 })
             })
             .collect();
-        // The robot a neighbour just made way for goes first: otherwise
-        // the neighbour may take the room back before it moves.
+        // The robots neighbours just made way for go first: otherwise a
+        // neighbour may take the room back before its robot moves.
         let firsts: Vec<usize> = std::mem::take(&mut first)
             .into_iter()
             .filter(|i| todo.contains(i))
