@@ -127,15 +127,18 @@ pub fn run(args: &Args) -> Result<ExitCode, String> {
         .as_ref()
         .map(|_| paper_yaml(&plane, &start, &p.trajectory, params.time_step_s))
         .transpose()?;
-    let doc = PlanDocument::new(&plane, &start, &goal, coordination, &params, p.clone());
-    for (path, text) in [
-        (args.out.as_ref(), Some(doc.to_json())),
-        (args.fps.as_ref(), Some(p.trajectory.to_controller_json())),
-        (args.yaml.as_ref(), yaml),
-    ] {
-        if let (Some(path), Some(text)) = (path, text) {
-            crate::files::write_atomically(path, &text)?;
-        }
+    // Each file's text is made only when asked for: a 20,000-robot plan's
+    // plan document and controller file are about a gigabyte of text each,
+    // and making both regardless was most of `csa plan`'s peak memory.
+    if let Some(path) = &args.out {
+        let doc = PlanDocument::new(&plane, &start, &goal, coordination, &params, p.clone());
+        crate::files::write_atomically(path, &doc.to_json())?;
+    }
+    if let Some(path) = &args.fps {
+        crate::files::write_atomically(path, &p.trajectory.to_controller_json())?;
+    }
+    if let (Some(path), Some(text)) = (&args.yaml, yaml) {
+        crate::files::write_atomically(path, &text)?;
     }
     let by_field = o.robots.iter().filter(|r| r.by_field).count();
     if args.json {
