@@ -146,10 +146,16 @@ pub(super) fn retract(
         // at every stuck spot at once (see `Near`).
         if moves.is_empty() {
             let mut near = Near::new(plane.len());
+            // Angles do not change within the wave, so a robot that cannot
+            // fold across for one spot cannot for the next either.
+            let mut unable = vec![false; plane.len()];
+            let mut trial = angles.to_vec();
             while let Some((j, path)) = fold_across(
                 plane,
                 angles,
+                &mut trial,
                 &near.outside(&todo),
+                &mut unable,
                 disc,
                 (!plain).then_some(aim),
                 margin_mm,
@@ -255,7 +261,9 @@ pub(super) fn advance(angles: &mut [JointAngles], wave: &Wave) {
 /// its fold disc a way to retract as well: when aiming (`aim`, degrees by
 /// robot), the first whose retraction leaves its first arm nearly as near
 /// its aim as a free one would, or else the least far of the first
-/// [`LOOK_AT`] ([`detour_deg`]); otherwise the first.
+/// [`LOOK_AT`] ([`detour_deg`]); otherwise the first. Robots marked in
+/// `unable` are skipped, and those found unable are marked; `trial` is a
+/// copy of `angles` (and is left as one).
 ///
 /// Why the least detour: in a retraction from the targets, the robot
 /// folding across is the one deploying last, amid neighbours already at
@@ -263,19 +271,25 @@ pub(super) fn advance(angles: &mut [JointAngles], wave: &Wave) {
 /// arm far round them (bench seed 0: robot 1 from alpha 220 to 62 and
 /// back, 38.7 s of coordination, 29.8 s with this choice, `csa plan
 /// --seed 0`).
+#[allow(clippy::too_many_arguments)]
 fn fold_across(
     plane: &FocalPlane,
     angles: &[JointAngles],
+    trial: &mut [JointAngles],
     todo: &[usize],
+    unable: &mut [bool],
     disc: f64,
     aim: Option<&[f64]>,
     margin_mm: f64,
 ) -> Option<(usize, Vec<JointAngles>)> {
-    let mut trial = angles.to_vec();
     let mut best: Option<(f64, usize, Vec<JointAngles>)> = None;
     let mut looked = 0;
     for &j in todo {
+        if unable[j] {
+            continue;
+        }
         let Some(path) = search(plane, j, angles, Goal::Retracted, margin_mm) else {
+            unable[j] = true;
             continue;
         };
         trial[j] = *path.last().expect("a path has its end");
@@ -283,10 +297,11 @@ fn fold_across(
             angles[k].beta == 180.0
                 || point_segment_distance(plane.robots[j].base, plane.capsule(k, angles[k]).segment)
                     >= disc
-                || search(plane, k, &trial, Goal::Retracted, margin_mm).is_some()
+                || search(plane, k, trial, Goal::Retracted, margin_mm).is_some()
         });
         trial[j] = angles[j];
         if !keeps_way {
+            unable[j] = true;
             continue;
         }
         let Some(aim) = aim else {
