@@ -365,6 +365,10 @@ pub(crate) fn field(
 /// simplifying at the end.
 struct Trace {
     kept: Vec<(f64, f64)>,
+    /// The last of `kept`, here beside the pending point: read every
+    /// sub-step, and the tail of one of thousands of vectors was a cache
+    /// miss each time (`perf`, `csa plan --layout hex:5000`).
+    last_kept: (f64, f64),
     /// The last point, kept or dropped when the next one shows whether the
     /// speed changes there.
     pending: Option<(f64, f64)>,
@@ -380,6 +384,7 @@ impl Trace {
     fn new(deg: f64) -> Self {
         Self {
             kept: vec![(0.0, deg)],
+            last_kept: (0.0, deg),
             pending: None,
             count: 1,
             recent: vec![(0.0, deg)],
@@ -389,11 +394,12 @@ impl Trace {
     /// The angle `deg` at time `t` (s), later than every point before.
     fn push(&mut self, t: f64, deg: f64) {
         if let Some(a) = self.pending {
-            let prev = *self.kept.last().expect("the first point is kept");
+            let prev = self.last_kept;
             let v1 = (a.1 - prev.1) / (a.0 - prev.0);
             let v2 = (deg - a.1) / (t - a.0);
             if (v1 - v2).abs() > 1e-9 {
                 self.kept.push(a);
+                self.last_kept = a;
             }
         }
         self.pending = Some((t, deg));
