@@ -25,6 +25,7 @@ pub mod completeness;
 pub mod document;
 mod fallback;
 pub mod revision;
+mod sampling;
 mod shortcut;
 
 pub use document::{DocumentError, PlanDocument};

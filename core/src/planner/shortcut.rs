@@ -20,6 +20,7 @@ use crate::robot::JointAngles;
 use crate::trajectory::{JointPath, RobotTrajectory};
 
 use super::RobotOutcome;
+use super::sampling::{Mover, keeps_margin};
 
 /// Passes over the robots: a finish can clear the way for another that
 /// was checked before it.
@@ -216,26 +217,10 @@ impl Shortener<'_> {
     fn clear(&self, paths: &[RobotTrajectory], i: usize, path: &RobotTrajectory, t1: f64) -> bool {
         let plane = self.plane;
         let margin_mm = self.margin_mm;
-        let v_i = speed_of(plane, path);
         let end_i = path.end_s();
-        // `other`: the other robot's top arm-point speed (mm/s) and when
-        // its path ends (s). A robot past its path's end stands still for
-        // good, so from then on only the other's speed bounds the step
-        // (half the samples against a neighbour that has arrived).
-        let keeps = |other: (f64, f64), clearance: &dyn Fn(f64) -> f64| {
-            let end = end_i.max(other.1);
-            let mut t = t1;
-            loop {
-                let c = clearance(t);
-                if c < margin_mm {
-                    return false;
-                }
-                let v = if t < end_i { v_i } else { 0.0 } + if t < other.1 { other.0 } else { 0.0 };
-                if t >= end || v == 0.0 {
-                    return true;
-                }
-                t = (t + (c - margin_mm / 2.0).max(MIN_STEP_MM) / v).min(end);
-            }
+        let me = Mover {
+            end_s: end_i,
+            speed_mm_s: speed_of(plane, path),
         };
         // The robot that barred the last change is the likeliest to bar
         // this one: checked first, a failing change fails fast.
@@ -259,7 +244,11 @@ impl Shortener<'_> {
                     plane.capsule(i, path.at(end_i)),
                     plane.capsule(k, paths[k].at(end_k)),
                 );
-                let ok = keeps((self.speed[k], end_k), &|t| {
+                let them = Mover {
+                    end_s: end_k,
+                    speed_mm_s: self.speed[k],
+                };
+                let ok = keeps_margin(t1, me, them, margin_mm, MIN_STEP_MM, |t| {
                     let c_i = if t >= end_i {
                         mine_still
                     } else {
@@ -280,7 +269,7 @@ impl Shortener<'_> {
             && plane.fiducials_near(i).iter().all(|&f| {
                 let circle = plane.fiducials[f].circle;
                 let mine = Cursor::new(path);
-                keeps((0.0, end_i), &|t| {
+                keeps_margin(t1, me, Mover::STILL, margin_mm, MIN_STEP_MM, |t| {
                     plane.capsule(i, mine.at(t)).clearance_to_circle(&circle)
                 })
             })

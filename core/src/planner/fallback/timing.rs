@@ -15,6 +15,7 @@
 //! capsules keep at least half of it.
 
 use crate::focal_plane::FocalPlane;
+use crate::planner::sampling::{Mover, keeps_margin};
 use crate::robot::JointAngles;
 use crate::trajectory::{JointPath, RobotTrajectory};
 
@@ -101,22 +102,22 @@ fn clear_of(
     // The top speed of any capsule point at full joint speeds (mm/s).
     let g = &plane.geometry;
     let v = g.arm_travel_mm(g.alpha_speed_dps, g.beta_speed_dps);
-    let (end_i, end_k) = (mv.end_s(), path.end_s());
-    let horizon = end_i.max(end_k);
-    let mut t = mv.alpha.points[0].0;
-    loop {
-        let c = plane
-            .capsule(i, mv.at(t))
-            .clearance(&plane.capsule(k, path.at(t)));
-        if c < CLEAR_MM {
-            return false;
-        }
-        let speed = if t < end_i { v } else { 0.0 } + if t < end_k { v } else { 0.0 };
-        if t >= horizon || speed == 0.0 {
-            return true;
-        }
-        t = (t + (c - CLEAR_MM / 2.0) / speed).min(horizon);
-    }
+    let mover = |p: &RobotTrajectory| Mover {
+        end_s: p.end_s(),
+        speed_mm_s: v,
+    };
+    keeps_margin(
+        mv.alpha.points[0].0,
+        mover(mv),
+        mover(path),
+        CLEAR_MM,
+        0.0,
+        |t| {
+            plane
+                .capsule(i, mv.at(t))
+                .clearance(&plane.capsule(k, path.at(t)))
+        },
+    )
 }
 
 /// The earliest start (s) for robot `i`'s move through `cells`, no earlier

@@ -1,0 +1,86 @@
+//! Conservative advancement over time: whether the clearance between two
+//! moving things stays above a margin, sampled only where it could first
+//! have changed by enough to matter. Used by the fallback's scheduling in
+//! time and by the straight finishes; the verifier has its own, which
+//! records the smallest clearance rather than stopping at a margin.
+
+/// One of the two things: when its path ends (s), after which it stands
+/// still for good, and the top speed of any of its points until then
+/// (mm/s).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Mover {
+    pub end_s: f64,
+    pub speed_mm_s: f64,
+}
+
+impl Mover {
+    /// Something that never moves (a fiducial).
+    pub const STILL: Self = Self {
+        end_s: f64::NEG_INFINITY,
+        speed_mm_s: 0.0,
+    };
+
+    /// Its speed bound from `t` (s) on: zero once its path has ended.
+    fn speed_from(self, t: f64) -> f64 {
+        if t < self.end_s { self.speed_mm_s } else { 0.0 }
+    }
+}
+
+/// Whether `clearance(t)` (mm) is at least `margin_mm` at every time from
+/// `t0` (s) on, for `a` and `b` moving as bounded. The next sample is
+/// where the clearance could first have lost half the margin at both
+/// speeds (but at least `min_step_mm` of motion), so in between it keeps
+/// at least half the margin (or the margin less `min_step_mm`); past both
+/// ends nothing moves and the last sample stands.
+pub(super) fn keeps_margin(
+    t0: f64,
+    a: Mover,
+    b: Mover,
+    margin_mm: f64,
+    min_step_mm: f64,
+    clearance: impl Fn(f64) -> f64,
+) -> bool {
+    let end = a.end_s.max(b.end_s);
+    let mut t = t0;
+    loop {
+        let c = clearance(t);
+        if c < margin_mm {
+            return false;
+        }
+        let v = a.speed_from(t) + b.speed_from(t);
+        if t >= end || v == 0.0 {
+            return true;
+        }
+        t = (t + (c - margin_mm / 2.0).max(min_step_mm) / v).min(end);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    use super::*;
+
+    /// Two points closing at 1 mm/s each from 10 mm apart until t = 4 s:
+    /// 2 mm left. A margin of 1 mm holds, one of 3 mm does not, and the
+    /// samples never skip past the moment it is lost.
+    #[test]
+    fn the_margin_is_checked_where_it_could_be_lost() {
+        let gap = |t: f64| 10.0 - 2.0 * t.min(4.0);
+        let m = Mover {
+            end_s: 4.0,
+            speed_mm_s: 1.0,
+        };
+        assert!(keeps_margin(0.0, m, m, 1.0, 0.0, gap));
+        assert!(!keeps_margin(0.0, m, m, 3.0, 0.0, gap));
+        // Once one has stopped, only the other closes the gap.
+        let still = Mover {
+            end_s: 0.0,
+            speed_mm_s: 1.0,
+        };
+        let gap = |t: f64| 10.0 - t.min(4.0);
+        assert!(keeps_margin(0.0, m, still, 5.5, 0.0, gap));
+        assert!(!keeps_margin(0.0, m, still, 6.5, 0.0, gap));
+    }
+}
