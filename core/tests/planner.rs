@@ -358,7 +358,7 @@ fn same_seed_same_plan_everywhere() {
     assert_eq!(plan_digest(&p), EXPECTED_HEX7_SEED_8);
 }
 
-const EXPECTED_HEX7_SEED_8: u64 = 0x783c_3723_439d_cbf0;
+const EXPECTED_HEX7_SEED_8: u64 = 0xd216_fe90_f6e0_5c91;
 
 /// Straight finishes only shorten: on bench scenarios every robot arrives
 /// no later than without them, the plan still verifies, and the bench's

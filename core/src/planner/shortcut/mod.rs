@@ -8,6 +8,10 @@
 //! only bring the robot in earlier, and the plan stays as safe as each
 //! check; the whole plan is verified independently afterwards anyway.
 //!
+//! Where no straight finish keeps clear, a robot among the last to arrive
+//! may take a **detour in space and time** ([`detour`]): its fastest path
+//! through joint space and time with everyone else on their paths.
+//!
 //! Why: the fallback's robots fold, turn and deploy in waves, and the
 //! field's detours and holds add time; a robot whose way is clear by the
 //! time it is held up still follows them. The gain is measured in
@@ -19,12 +23,20 @@ use crate::focal_plane::FocalPlane;
 use crate::robot::JointAngles;
 use crate::trajectory::{JointPath, RobotTrajectory};
 
+mod detour;
+
 use super::RobotOutcome;
 use super::sampling::{Mover, keeps_margin};
 
 /// Passes over the robots: a finish can clear the way for another that
 /// was checked before it.
 const PASSES: usize = 3;
+
+/// Detours are searched for the robots arriving after this fraction of the
+/// coordination time (the latest first): the ones that set it, and the
+/// ones that could set it once those are earlier. Measured on 100 bench
+/// scenarios against 0.9 and 0.5 (`docs/algorithm.md`).
+const DETOUR_FROM: f64 = 0.8;
 
 /// A finish is taken only if it saves at least this much time (s).
 const MIN_GAIN_S: f64 = 0.01;
@@ -74,6 +86,11 @@ pub(super) fn shorten(
         };
         order.sort_by(|&a, &b| due(&outcomes[b]).total_cmp(&due(&outcomes[a])));
         let before = taken;
+        let makespan = outcomes
+            .iter()
+            .map(due)
+            .filter(|t| t.is_finite())
+            .fold(0.0, f64::max);
         for i in order {
             while let Some((path, wait_end, cut)) = s.pull_in(paths, i) {
                 s.speed[i] = speed_of(plane, &path);
@@ -90,6 +107,14 @@ pub(super) fn shorten(
                 o.arrived = true;
                 o.arrival_s = arrival;
                 o.reason = None;
+                taken += 1;
+            } else if let Some((path, arrival)) = (due(o) >= DETOUR_FROM * makespan)
+                .then(|| s.detour(paths, i, targets[i], due(o)))
+                .flatten()
+            {
+                s.speed[i] = speed_of(plane, &path);
+                paths[i] = path;
+                o.arrival_s = arrival;
                 taken += 1;
             }
         }
@@ -206,6 +231,31 @@ impl Shortener<'_> {
             let arrival = path.end_s();
             self.clear(paths, i, &path, t1).then_some((path, arrival))
         })
+    }
+
+    /// Robot `i`'s fastest detour in space and time ([`detour`]) that
+    /// arrives at least [`MIN_GAIN_S`] before `due` (s) and keeps the
+    /// margin, with its arrival (s). Only for a robot that arrives.
+    fn detour(
+        &self,
+        paths: &[RobotTrajectory],
+        i: usize,
+        target: JointAngles,
+        due: f64,
+    ) -> Option<(RobotTrajectory, f64)> {
+        if !due.is_finite() {
+            return None;
+        }
+        let others = detour::Others {
+            plane: self.plane,
+            paths,
+            speed: &self.speed,
+            margin_mm: self.margin_mm,
+        };
+        let (path, leave) = detour::detour(&others, i, target, due - MIN_GAIN_S)?;
+        let arrival = path.end_s();
+        (arrival < due - MIN_GAIN_S && self.clear(paths, i, &path, leave))
+            .then_some((path, arrival))
     }
 
     /// Whether robot `i` on `path` keeps the margin from every robot it
