@@ -89,10 +89,12 @@ pub struct CapfParams {
     pub fallback_from_start: bool,
     /// Whether, once every robot has a path, each may leave it and go
     /// straight to its target at full speed where that keeps the margin to
-    /// everything moving around it (beyond the paper: it shortens the
-    /// fallback's folds and the field's detours; off, the plan is the
-    /// field's and the fallback's as they made it). Only with the
-    /// fallback: without it the plan is the field's alone.
+    /// everything moving around it, and the last to arrive may take a
+    /// faster path through joint space and time around the others' (beyond
+    /// the paper: it shortens the fallback's folds and the field's
+    /// detours; off, the plan is the field's and the fallback's as they
+    /// made it). Only with the fallback: without it the plan is the
+    /// field's alone.
     pub straight_finish: bool,
 }
 

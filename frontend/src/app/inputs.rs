@@ -228,10 +228,10 @@ pub fn SetupForm() -> impl IntoView {
                         on:change=move |_| setup.update(|s| s.params.fallback_from_start = !s.params.fallback_from_start) />
                     " fallback from the start when it refolds every robot"
                 </label>
-                <label title="Once every robot has a path, each may cut its waits and go straight to its target where that stays clear of everything moving around it (off: the paths as the field and the fallback made them)">
+                <label title="Once every robot has a path, each may cut its waits and go straight to its target where that stays clear of everything moving around it, and the last to arrive may take a faster path through joint space and time around the others (off: the paths as the field and the fallback made them)">
                     <input type="checkbox" data-testid="straight-finish" prop:checked=move || setup.with(|s| s.params.straight_finish)
                         on:change=move |_| setup.update(|s| s.params.straight_finish = !s.params.straight_finish) />
-                    " straight finishes"
+                    " straight finishes and detours"
                 </label>
             </fieldset>
             <fieldset>

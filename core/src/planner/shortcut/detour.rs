@@ -289,12 +289,12 @@ impl<'a> Around<'a> {
         })
     }
 
-    /// The safe intervals [first, last] (steps) of standing at `a` up to
-    /// step `last`: the runs of steps it may be waited in. A neighbour is
-    /// checked step by step only in the blocks of steps where its bounding
-    /// disc comes near enough.
-    fn intervals(&self, a: JointAngles, c: &Standing, last: u32) -> Vec<(u32, u32)> {
-        let mut ok = vec![true; last as usize];
+    /// The safe intervals [first, last] (steps) of standing at `a` from
+    /// step `from` to step `last`: the runs of steps it may be waited in. A
+    /// neighbour is checked step by step only in the blocks of steps where
+    /// its bounding disc comes near enough.
+    fn intervals(&self, a: JointAngles, c: &Standing, from: u32, last: u32) -> Vec<(u32, u32)> {
+        let mut ok: Vec<bool> = (0..last).map(|k| k >= from).collect();
         for j in 0..self.nbrs.len() {
             let v_n = self.w.speed[self.nbrs[j]];
             let keep = self.w.margin_mm + v_n * STEP_S / 2.0;
@@ -302,6 +302,9 @@ impl<'a> Around<'a> {
                 let first = b as u32 * BLOCK;
                 if first >= last {
                     break;
+                }
+                if first + BLOCK <= from {
+                    continue;
                 }
                 if c.mid.distance(centre) - c.reach - radius >= keep {
                     continue;
@@ -370,13 +373,27 @@ pub(super) fn detour(
     };
     let in_range =
         |a: JointAngles| g.alpha_range.contains(a.alpha) && g.beta_range.contains(a.beta);
+    // Time at full speed between two poses (s); from a cell to the target.
+    let go_between = |a: JointAngles, b: JointAngles| {
+        ((a.alpha - b.alpha).abs() / va).max((a.beta - b.beta).abs() / vb)
+    };
+    let go = |c: (i32, i32)| (f64::from(c.0.abs()) * da / va).max(f64::from(c.1.abs()) * db / vb);
+    let start = own.at(0.0);
     let mut intervals: HashMap<(i32, i32), Vec<(u32, u32)>> = HashMap::new();
     let mut intervals_of = |c: (i32, i32)| -> Vec<(u32, u32)> {
         intervals
             .entry(c)
             .or_insert_with(|| {
-                let last = if c == (0, 0) { steps } else { horizon };
-                around.intervals(angles_of(c), &around.capsule(angles_of(c)), last)
+                // Only the steps it could be reached in from the start at
+                // full speed, and could still arrive from before `due`.
+                let a = angles_of(c);
+                let from = (go_between(start, a) / STEP_S - 1e-9).floor().max(0.0) as u32;
+                let last = if c == (0, 0) {
+                    steps
+                } else {
+                    horizon.min(((due - go(c)) / STEP_S).ceil().max(0.0) as u32 + 1)
+                };
+                around.intervals(a, &around.capsule(a), from, last)
             })
             .clone()
     };
@@ -387,7 +404,6 @@ pub(super) fn detour(
     if f64::from(free_from) * STEP_S >= due {
         return None;
     }
-    let go = |c: (i32, i32)| (f64::from(c.0.abs()) * da / va).max(f64::from(c.1.abs()) * db / vb);
     let mut states: Vec<State> = Vec::new();
     let mut open = BinaryHeap::new();
     let mut best: HashMap<((i32, i32), usize), u32> = HashMap::new();
