@@ -127,10 +127,14 @@ impl Standing {
         }
     }
 
+    /// A lower bound of the clearance to `other` (mm), from the midpoints.
+    fn bound(&self, other: &Standing) -> f64 {
+        self.mid.distance(other.mid) - self.reach - other.reach
+    }
+
     /// Whether the clearance to `other` is at least `keep` (mm).
     fn keeps(&self, other: &Standing, keep: f64) -> bool {
-        self.mid.distance(other.mid) - self.reach - other.reach >= keep
-            || self.capsule.clearance(&other.capsule) >= keep
+        self.bound(other) >= keep || self.capsule.clearance(&other.capsule) >= keep
     }
 }
 
@@ -148,6 +152,9 @@ struct Around<'a> {
     fiducials: Vec<Circle>,
     /// Robot i's top capsule-point speed (mm/s).
     v_i: f64,
+    /// Neighbour j's capsule-point travel over step k (mm):
+    /// `travel[k * nbrs.len() + j]`.
+    travel: Vec<f64>,
     /// Per neighbour, per block of [`BLOCK`] steps (the steps of the
     /// block and the next one): a disc holding its capsule throughout,
     /// as centre and radius (mm).
@@ -191,7 +198,21 @@ impl<'a> Around<'a> {
                     .collect()
             })
             .collect();
+        let turned: Vec<[Vec<f64>; 2]> = nbrs
+            .iter()
+            .map(|&n| {
+                let p = &w.paths[n];
+                [
+                    turned_per_step(&p.alpha, steps),
+                    turned_per_step(&p.beta, steps),
+                ]
+            })
+            .collect();
+        let travel = (0..steps as usize)
+            .flat_map(|k| turned.iter().map(move |[a, b]| g.arm_travel_mm(a[k], b[k])))
+            .collect();
         Self {
+            travel,
             blocks,
             w,
             i,
@@ -256,18 +277,24 @@ impl<'a> Around<'a> {
         let v_me = if moving { self.v_i } else { 0.0 };
         let t0 = f64::from(k) * STEP_S;
         let t1 = t0 + STEP_S;
-        let v_n = if self.moving_until[j] > t0 {
-            w.speed[n]
-        } else {
-            0.0
-        };
-        let keep = w.margin_mm + (v_me + v_n) * STEP_S / 2.0;
+        // Over the step each capsule point moves at most `moved` (mm) in
+        // all, so the clearance stays at least (c0 + c1 - moved) / 2.
+        let g = &plane.geometry;
+        let mine = g.arm_travel_mm((to.alpha - from.alpha).abs(), (to.beta - from.beta).abs());
+        let need = 2.0 * w.margin_mm + mine + self.travel[k as usize * self.nbrs.len() + j];
         let (n0, n1) = (&self.at(k)[j], &self.at(k + 1)[j]);
-        if c0.keeps(n0, keep) && c1.keeps(n1, keep) {
+        if c0.bound(n0) + c1.bound(n1) >= need {
             return true;
         }
-        if !(c0.keeps(n0, w.margin_mm) && c1.keeps(n1, w.margin_mm)) {
+        let (e0, e1) = (
+            c0.capsule.clearance(&n0.capsule),
+            c1.capsule.clearance(&n1.capsule),
+        );
+        if e0.min(e1) < w.margin_mm {
             return false;
+        }
+        if e0 + e1 >= need {
+            return true;
         }
         let me = Mover {
             end_s: if moving { t1 } else { t0 },
@@ -554,6 +581,29 @@ fn path_to(
         },
         leave,
     )
+}
+
+/// How far `path` turns within each of the first `steps` steps (degrees,
+/// the sum over its segments), a hair over: a bound on the motion.
+fn turned_per_step(path: &JointPath, steps: u32) -> Vec<f64> {
+    let mut out = vec![0.0; steps as usize];
+    for w in path.points.windows(2) {
+        let ((ta, a), (tb, b)) = (w[0], w[1]);
+        if a == b || tb <= ta {
+            continue;
+        }
+        let rate = (b - a).abs() / (tb - ta);
+        let k0 = (ta / STEP_S).floor() as usize;
+        let k1 = ((tb / STEP_S).ceil() as usize).min(out.len());
+        for (k, turned) in out.iter_mut().enumerate().take(k1).skip(k0) {
+            let lo = ta.max(k as f64 * STEP_S);
+            let hi = tb.min((k + 1) as f64 * STEP_S);
+            if hi > lo {
+                *turned += rate * (hi - lo) * (1.0 + 1e-9) + 1e-12;
+            }
+        }
+    }
+    out
 }
 
 /// `points` without the ones on a straight line between their neighbours
