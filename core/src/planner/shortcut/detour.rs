@@ -431,25 +431,21 @@ pub(super) fn detour(
     if f64::from(free_from) * STEP_S >= due {
         return None;
     }
-    let mut states: Vec<State> = Vec::new();
-    let mut open = BinaryHeap::new();
-    let mut best: HashMap<((i32, i32), usize), u32> = HashMap::new();
-    let push = |states: &mut Vec<State>,
-                open: &mut BinaryHeap<Open>,
-                best: &mut HashMap<((i32, i32), usize), u32>,
-                s: State| {
+    let mut frontier = Frontier::default();
+    let estimate = |s: &State| {
         let raw = f64::from(s.k) * STEP_S + go(s.cell);
-        let f = raw.max(f64::from(free_from) * STEP_S);
-        let seen = best.entry((s.cell, s.interval)).or_insert(u32::MAX);
-        if f < due && s.k < *seen {
-            *seen = s.k;
-            open.push(Open {
-                f,
-                raw,
-                k: s.k,
-                state: states.len() as u32,
-            });
-            states.push(s);
+        (raw.max(f64::from(free_from) * STEP_S), raw)
+    };
+    let push = |frontier: &mut Frontier, cell, interval, k, parent| {
+        let s = State {
+            cell,
+            interval,
+            k,
+            parent,
+        };
+        let (f, raw) = estimate(&s);
+        if f < due {
+            frontier.push(s, f, raw);
         }
     };
     let own_end = own.end_s().min(due);
@@ -470,30 +466,13 @@ pub(super) fn detour(
             continue;
         };
         if around.step_clear(from, to, k) {
-            push(
-                &mut states,
-                &mut open,
-                &mut best,
-                State {
-                    cell,
-                    interval,
-                    k: k + 1,
-                    parent: Parent::Own(k),
-                },
-            );
+            push(&mut frontier, cell, interval, k + 1, Parent::Own(k));
         }
     }
     let mut expanded = 0;
-    let mut closed = HashSet::new();
-    while let Some(Open { state, .. }) = open.pop() {
-        let s = states[state as usize];
-        if best.get(&(s.cell, s.interval)).is_some_and(|&k| k < s.k)
-            || !closed.insert((s.cell, s.interval))
-        {
-            continue;
-        }
+    while let Some((state, s)) = frontier.pop() {
         if s.cell == (0, 0) && intervals_of(s.cell)[s.interval].1 == steps {
-            return Some(path_to(own, &states, state, &angles_of));
+            return Some(path_to(own, &frontier.states, state, &angles_of));
         }
         expanded += 1;
         if expanded > MAX_EXPANSIONS {
@@ -519,23 +498,55 @@ pub(super) fn detour(
                     if let Some(k) = (k0..=k1).find(|&k| {
                         around.step_clear_with((here, &here_c), (there, &there_c), k - 1)
                     }) {
-                        push(
-                            &mut states,
-                            &mut open,
-                            &mut best,
-                            State {
-                                cell,
-                                interval,
-                                k,
-                                parent: Parent::State(state),
-                            },
-                        );
+                        push(&mut frontier, cell, interval, k, Parent::State(state));
                     }
                 }
             }
         }
     }
     None
+}
+
+/// The search's states and its open list: each cell and interval kept
+/// with its earliest step, and expanded once.
+#[derive(Default)]
+struct Frontier {
+    states: Vec<State>,
+    open: BinaryHeap<Open>,
+    best: HashMap<((i32, i32), usize), u32>,
+    closed: HashSet<((i32, i32), usize)>,
+}
+
+impl Frontier {
+    /// Adds `s` with its estimate `f` and the estimate before it was
+    /// raised to when the target is free (s), unless its cell and interval
+    /// are already reached as early.
+    fn push(&mut self, s: State, f: f64, raw: f64) {
+        let seen = self.best.entry((s.cell, s.interval)).or_insert(u32::MAX);
+        if s.k < *seen {
+            *seen = s.k;
+            self.open.push(Open {
+                f,
+                raw,
+                k: s.k,
+                state: self.states.len() as u32,
+            });
+            self.states.push(s);
+        }
+    }
+
+    /// The next state to expand, with its index.
+    fn pop(&mut self) -> Option<(u32, State)> {
+        while let Some(Open { state, .. }) = self.open.pop() {
+            let s = self.states[state as usize];
+            let key = (s.cell, s.interval);
+            if self.best.get(&key).is_some_and(|&k| k < s.k) || !self.closed.insert(key) {
+                continue;
+            }
+            return Some((state, s));
+        }
+        None
+    }
 }
 
 /// The path through the states ending at `last`, waits included, after
