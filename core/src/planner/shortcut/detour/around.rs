@@ -1,0 +1,309 @@
+//! What a step of the searched robot must keep from its neighbours,
+//! step by step over the plan: their capsules at each step, how far they
+//! move within it, and discs holding them over blocks of steps.
+
+use glam::DVec2;
+
+use crate::collision::{Capsule, Circle};
+use crate::planner::sampling::{Mover, keeps_margin};
+use crate::robot::JointAngles;
+use crate::trajectory::JointPath;
+
+use super::super::MIN_STEP_MM;
+use super::{Others, STEP_S};
+
+/// A neighbour's capsule at a step, with its axis' midpoint and half
+/// length for a quick bound: two capsules whose midpoints are farther
+/// apart than the half lengths and radii keep at least the difference.
+#[derive(Clone, Copy)]
+pub(super) struct Standing {
+    capsule: Capsule,
+    mid: DVec2,
+    reach: f64,
+}
+
+impl Standing {
+    pub(super) fn of(capsule: Capsule) -> Self {
+        let s = capsule.segment;
+        Self {
+            capsule,
+            mid: (s.a + s.b) / 2.0,
+            reach: s.a.distance(s.b) / 2.0 + capsule.radius_mm,
+        }
+    }
+
+    /// A lower bound of the clearance to `other` (mm), from the midpoints.
+    fn bound(&self, other: &Standing) -> f64 {
+        self.mid.distance(other.mid) - self.reach - other.reach
+    }
+
+    /// Whether the clearance to `other` is at least `keep` (mm).
+    fn keeps(&self, other: &Standing, keep: f64) -> bool {
+        self.bound(other) >= keep || self.capsule.clearance(&other.capsule) >= keep
+    }
+}
+
+/// Robot i's surroundings over time: its neighbours as they stand at each
+/// step, and what a step of robot i must keep from them.
+pub(super) struct Around<'a> {
+    w: &'a Others<'a>,
+    i: usize,
+    nbrs: &'a [usize],
+    /// Neighbour j at step k: `stand[k * nbrs.len() + j]`.
+    stand: Vec<Standing>,
+    /// The last step: every neighbour stands for good from there on.
+    pub(super) steps: u32,
+    moving_until: Vec<f64>,
+    fiducials: Vec<Circle>,
+    /// Robot i's top capsule-point speed (mm/s).
+    v_i: f64,
+    /// Neighbour j's capsule-point travel over step k (mm):
+    /// `travel[k * nbrs.len() + j]`.
+    travel: Vec<f64>,
+    /// Per neighbour, per block of [`BLOCK`] steps (the steps of the
+    /// block and the next one): a disc holding its capsule throughout,
+    /// as centre and radius (mm).
+    blocks: Vec<Vec<(DVec2, f64)>>,
+}
+
+/// Steps per block of [`Around::blocks`].
+const BLOCK: u32 = 4;
+
+impl<'a> Around<'a> {
+    pub(super) fn new(w: &'a Others<'a>, i: usize, horizon: u32) -> Self {
+        let plane = w.plane;
+        let g = &plane.geometry;
+        let nbrs = plane.neighbours(i);
+        let moving_until: Vec<f64> = nbrs.iter().map(|&n| w.paths[n].end_s()).collect();
+        let last_end = moving_until.iter().copied().fold(0.0, f64::max);
+        let steps = ((last_end / STEP_S).ceil() as u32).max(horizon) + 1;
+        let stand: Vec<Standing> = (0..=steps)
+            .flat_map(|k| {
+                let t = f64::from(k) * STEP_S;
+                nbrs.iter()
+                    .map(move |&n| Standing::of(plane.capsule(n, w.paths[n].at(t))))
+            })
+            .collect();
+        let blocks = (0..nbrs.len())
+            .map(|j| {
+                (0..steps.div_ceil(BLOCK))
+                    .map(|b| {
+                        let ks = (b * BLOCK)..=((b + 1) * BLOCK).min(steps);
+                        let of = |k: u32| &stand[k as usize * nbrs.len() + j];
+                        let (lo, hi) = ks.clone().fold(
+                            (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+                            |(lo, hi), k| (lo.min(of(k).mid), hi.max(of(k).mid)),
+                        );
+                        let centre = (lo + hi) / 2.0;
+                        let radius = ks
+                            .map(|k| of(k).mid.distance(centre) + of(k).reach)
+                            .fold(0.0, f64::max);
+                        (centre, radius)
+                    })
+                    .collect()
+            })
+            .collect();
+        let turned: Vec<[Vec<f64>; 2]> = nbrs
+            .iter()
+            .map(|&n| {
+                let p = &w.paths[n];
+                [
+                    turned_per_step(&p.alpha, steps),
+                    turned_per_step(&p.beta, steps),
+                ]
+            })
+            .collect();
+        let travel = (0..steps as usize)
+            .flat_map(|k| turned.iter().map(move |[a, b]| g.arm_travel_mm(a[k], b[k])))
+            .collect();
+        Self {
+            travel,
+            blocks,
+            w,
+            i,
+            nbrs,
+            stand,
+            steps,
+            moving_until,
+            fiducials: plane
+                .fiducials_near(i)
+                .iter()
+                .map(|&f| plane.fiducials[f].circle)
+                .collect(),
+            v_i: g.arm_travel_mm(g.alpha_speed_dps, g.beta_speed_dps),
+        }
+    }
+
+    fn at(&self, k: u32) -> &[Standing] {
+        let k = k.min(self.steps) as usize;
+        &self.stand[k * self.nbrs.len()..(k + 1) * self.nbrs.len()]
+    }
+
+    /// Robot i's capsule at `a`.
+    pub(super) fn capsule(&self, a: JointAngles) -> Standing {
+        Standing::of(self.w.plane.capsule(self.i, a))
+    }
+
+    /// Whether the step from `from` at step k to `to` at step k + 1 keeps
+    /// the margin (see [`Around::pair_clear`]).
+    pub(super) fn step_clear(&self, from: JointAngles, to: JointAngles, k: u32) -> bool {
+        self.step_clear_with((from, &self.capsule(from)), (to, &self.capsule(to)), k)
+    }
+
+    /// [`Around::step_clear`] with robot i's capsules at both ends.
+    pub(super) fn step_clear_with(
+        &self,
+        from: (JointAngles, &Standing),
+        to: (JointAngles, &Standing),
+        k: u32,
+    ) -> bool {
+        let v_me = if from.0 != to.0 { self.v_i } else { 0.0 };
+        let keep = self.w.margin_mm + v_me * STEP_S / 2.0;
+        self.fiducials.iter().all(|f| {
+            from.1.capsule.clearance_to_circle(f) >= keep
+                && to.1.capsule.clearance_to_circle(f) >= keep
+        }) && (0..self.nbrs.len()).all(|j| self.pair_clear(from, to, k, j))
+    }
+
+    /// Whether the step keeps the margin from neighbour j: where both ends
+    /// keep it plus the half-step of motion (the clearance can lose no more
+    /// in between), from the ends alone, else by conservative advancement
+    /// over the step.
+    fn pair_clear(
+        &self,
+        (from, c0): (JointAngles, &Standing),
+        (to, c1): (JointAngles, &Standing),
+        k: u32,
+        j: usize,
+    ) -> bool {
+        let (w, plane, i) = (self.w, self.w.plane, self.i);
+        let n = self.nbrs[j];
+        let moving = from != to;
+        let v_me = if moving { self.v_i } else { 0.0 };
+        let t0 = f64::from(k) * STEP_S;
+        let t1 = t0 + STEP_S;
+        // Over the step each capsule point moves at most `moved` (mm) in
+        // all, so the clearance stays at least (c0 + c1 - moved) / 2.
+        let g = &plane.geometry;
+        let mine = g.arm_travel_mm((to.alpha - from.alpha).abs(), (to.beta - from.beta).abs());
+        let need = 2.0 * w.margin_mm + mine + self.travel[k as usize * self.nbrs.len() + j];
+        let (n0, n1) = (&self.at(k)[j], &self.at(k + 1)[j]);
+        if c0.bound(n0) + c1.bound(n1) >= need {
+            return true;
+        }
+        let (e0, e1) = (
+            c0.capsule.clearance(&n0.capsule),
+            c1.capsule.clearance(&n1.capsule),
+        );
+        if e0.min(e1) < w.margin_mm {
+            return false;
+        }
+        if e0 + e1 >= need {
+            return true;
+        }
+        let me = Mover {
+            end_s: if moving { t1 } else { t0 },
+            speed_mm_s: v_me,
+        };
+        let them = Mover {
+            end_s: self.moving_until[j].min(t1),
+            speed_mm_s: w.speed[n],
+        };
+        keeps_margin(t0, me, them, w.margin_mm, MIN_STEP_MM, |t| {
+            let s = ((t - t0) / STEP_S).clamp(0.0, 1.0);
+            let a = JointAngles::new(
+                from.alpha + (to.alpha - from.alpha) * s,
+                from.beta + (to.beta - from.beta) * s,
+            );
+            plane
+                .capsule(i, a)
+                .clearance(&plane.capsule(n, w.paths[n].at(t.min(t1))))
+        })
+    }
+
+    /// The safe intervals [first, last] (steps) of standing at `a` from
+    /// step `from` to step `last`: the runs of steps it may be waited in. A
+    /// neighbour is checked step by step only in the blocks of steps where
+    /// its bounding disc comes near enough.
+    pub(super) fn intervals(
+        &self,
+        a: JointAngles,
+        c: &Standing,
+        from: u32,
+        last: u32,
+    ) -> Vec<(u32, u32)> {
+        let mut ok: Vec<bool> = (0..last).map(|k| k >= from).collect();
+        for j in 0..self.nbrs.len() {
+            let v_n = self.w.speed[self.nbrs[j]];
+            let keep = self.w.margin_mm + v_n * STEP_S / 2.0;
+            for (b, &(centre, radius)) in self.blocks[j].iter().enumerate() {
+                let first = b as u32 * BLOCK;
+                if first >= last {
+                    break;
+                }
+                if first + BLOCK <= from {
+                    continue;
+                }
+                if c.mid.distance(centre) - c.reach - radius >= keep {
+                    continue;
+                }
+                // A wait over step k keeps the margin where the capsule
+                // keeps `keep` at both ends (each end checked once).
+                let mut end_ok = c.keeps(&self.at(first)[j], keep);
+                for k in first..(first + BLOCK).min(last) {
+                    let next_ok = c.keeps(&self.at(k + 1)[j], keep);
+                    if ok[k as usize]
+                        && !(end_ok && next_ok)
+                        && !self.pair_clear((a, c), (a, c), k, j)
+                    {
+                        ok[k as usize] = false;
+                    }
+                    end_ok = next_ok;
+                }
+            }
+        }
+        let fiducials_ok = self
+            .fiducials
+            .iter()
+            .all(|f| c.capsule.clearance_to_circle(f) >= self.w.margin_mm);
+        let mut out = Vec::new();
+        let mut from = None;
+        for k in 0..last {
+            match (from, fiducials_ok && ok[k as usize]) {
+                (None, true) => from = Some(k),
+                (Some(f), false) => {
+                    out.push((f, k));
+                    from = None;
+                }
+                _ => {}
+            }
+        }
+        if let Some(f) = from {
+            out.push((f, last));
+        }
+        out
+    }
+}
+
+/// How far `path` turns within each of the first `steps` steps (degrees,
+/// the sum over its segments), a hair over: a bound on the motion.
+fn turned_per_step(path: &JointPath, steps: u32) -> Vec<f64> {
+    let mut out = vec![0.0; steps as usize];
+    for w in path.points.windows(2) {
+        let ((ta, a), (tb, b)) = (w[0], w[1]);
+        if a == b || tb <= ta {
+            continue;
+        }
+        let rate = (b - a).abs() / (tb - ta);
+        let k0 = (ta / STEP_S).floor() as usize;
+        let k1 = ((tb / STEP_S).ceil() as usize).min(out.len());
+        for (k, turned) in out.iter_mut().enumerate().take(k1).skip(k0) {
+            let lo = ta.max(k as f64 * STEP_S);
+            let hi = tb.min((k + 1) as f64 * STEP_S);
+            if hi > lo {
+                *turned += rate * (hi - lo) * (1.0 + 1e-9) + 1e-12;
+            }
+        }
+    }
+    out
+}
