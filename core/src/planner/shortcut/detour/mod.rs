@@ -15,10 +15,11 @@
 //! on the arrival, estimated by the time to the target at full speed and
 //! no earlier than the target is free for good.
 //!
-//! Safety: a step keeps the margin from a neighbour where both ends keep
-//! it plus half a step of both robots' top capsule-point speeds (the
-//! clearance can lose no more in between), and otherwise where
-//! conservative advancement over the step says so. The caller checks the
+//! Safety: a step keeps the margin from a neighbour where the clearances
+//! at its two ends sum to at least twice the margin plus how far the two
+//! capsules can move within it (the clearance stays at least half that
+//! excess above the margin in between), and otherwise where conservative
+//! advancement over the step says so. The caller checks the
 //! path found again over the whole plan before taking it, and the plan is
 //! verified anyway.
 //!
@@ -43,8 +44,9 @@ use around::Around;
 /// same coordination for less than half the planning time.
 const STEP_S: f64 = 0.5;
 
-/// The most states a search expands before it gives up (a guard: the
-/// bench's searches expand a few thousand).
+/// The most states a search expands before it gives up: a guard (on 100
+/// bench scenarios no search reached it: the plans are the same with a
+/// limit of three million).
 const MAX_EXPANSIONS: usize = 50_000;
 
 /// What a search is run against: every other robot on its path.
@@ -76,8 +78,10 @@ enum Parent {
     Own(u32),
 }
 
-/// An open entry: its estimated arrival (s), then the later step first
-/// (nearer the goal among equals).
+/// An open entry, least first: its estimated arrival (s); among equals,
+/// the estimate before it was raised to when the target is free (on that
+/// plateau the later steps first expanded intervals over and over), then
+/// the later step (nearer the goal).
 #[derive(PartialEq)]
 struct Open {
     f: f64,
