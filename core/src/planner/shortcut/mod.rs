@@ -54,7 +54,7 @@ const MIN_STEP_MM: f64 = 0.05;
 
 /// Shortens the robots' paths in place, keeping `margin_mm` (mm) to
 /// everything around them: waits pulled in and straight finishes, on a
-/// grid of `step_s` (s). Updates each robot's arrival (and brings in a
+/// grid of `step_s` (s), and detours for the last to arrive. Updates each robot's arrival (and brings in a
 /// robot that had not arrived, if its finish reaches the target). Returns
 /// how many changes were taken.
 pub(super) fn shorten(
