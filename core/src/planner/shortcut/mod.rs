@@ -101,20 +101,17 @@ pub(super) fn shorten(
                 taken += 1;
             }
             let o = &mut outcomes[i];
-            if let Some((path, arrival)) = s.finish(paths, i, targets[i], due(o)) {
+            let changed = s.finish(paths, i, targets[i], due(o)).or_else(|| {
+                (due(o) >= DETOUR_FROM * makespan)
+                    .then(|| s.detour(paths, i, targets[i], due(o)))
+                    .flatten()
+            });
+            if let Some((path, arrival)) = changed {
                 s.speed[i] = speed_of(plane, &path);
                 paths[i] = path;
                 o.arrived = true;
                 o.arrival_s = arrival;
                 o.reason = None;
-                taken += 1;
-            } else if let Some((path, arrival)) = (due(o) >= DETOUR_FROM * makespan)
-                .then(|| s.detour(paths, i, targets[i], due(o)))
-                .flatten()
-            {
-                s.speed[i] = speed_of(plane, &path);
-                paths[i] = path;
-                o.arrival_s = arrival;
                 taken += 1;
             }
         }
