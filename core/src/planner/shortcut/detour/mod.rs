@@ -37,7 +37,7 @@ use crate::robot::JointAngles;
 use crate::trajectory::{JointPath, RobotTrajectory};
 
 use super::up_to;
-use around::Around;
+use around::{Around, Standing};
 
 /// The lattice's time step (s): 6 degrees a step at 12 deg/s. Measured on
 /// 100 bench scenarios against 0.25 s (`docs/algorithm.md`): nearly the
@@ -62,13 +62,25 @@ pub(super) struct Others<'a> {
 /// A search state: a lattice cell (steps from the target in alpha and
 /// beta), one of its safe intervals, and the earliest step the robot is
 /// there in that interval.
+///
+/// A state is entered unchecked (`checked_to` is `Some(last)`): `k` is
+/// then the first step the intervals allow, and the move from its parent
+/// is checked only when it comes first in the open list, at `k` and on
+/// to `last` until a step keeps clear (lazy edge evaluation). Most
+/// states entered are never expanded, and checking each move on entry
+/// was most of a search's time.
 #[derive(Clone, Copy)]
 struct State {
     cell: (i32, i32),
     interval: usize,
     k: u32,
     parent: Parent,
+    checked_to: Option<u32>,
 }
+
+/// Robot i's capsule at a lattice cell, and the cell's safe intervals
+/// (first and last step of each).
+type Cell = (Standing, Vec<(u32, u32)>);
 
 /// Where a state came from: another state, or the robot's own path, left
 /// at a step.
@@ -142,9 +154,9 @@ pub(super) fn detour(
     };
     let go = |c: (i32, i32)| (f64::from(c.0.abs()) * da / va).max(f64::from(c.1.abs()) * db / vb);
     let start = own.at(0.0);
-    let mut intervals: HashMap<(i32, i32), Vec<(u32, u32)>> = HashMap::new();
-    let mut intervals_of = |c: (i32, i32)| -> Vec<(u32, u32)> {
-        intervals
+    let mut cells: HashMap<(i32, i32), Cell> = HashMap::new();
+    let mut cell_of = |c: (i32, i32)| -> Cell {
+        cells
             .entry(c)
             .or_insert_with(|| {
                 // Only the steps it could be reached in from the start at
@@ -156,11 +168,13 @@ pub(super) fn detour(
                 } else {
                     horizon.min(((due - go(c)) / STEP_S).ceil().max(0.0) as u32 + 1)
                 };
-                around.intervals(a, &around.capsule(a), from, last)
+                let standing = around.capsule(a);
+                let intervals = around.intervals(a, &standing, from, last);
+                (standing, intervals)
             })
             .clone()
     };
-    let free_from = match intervals_of((0, 0)).last() {
+    let free_from = match cell_of((0, 0)).1.last() {
         Some(&(f, l)) if l == steps => f,
         _ => return None,
     };
@@ -172,13 +186,7 @@ pub(super) fn detour(
         let raw = f64::from(s.k) * STEP_S + go(s.cell);
         (raw.max(f64::from(free_from) * STEP_S), raw)
     };
-    let push = |frontier: &mut Frontier, cell, interval, k, parent| {
-        let s = State {
-            cell,
-            interval,
-            k,
-            parent,
-        };
+    let push = |frontier: &mut Frontier, s: State| {
         let (f, raw) = estimate(&s);
         if f < due {
             frontier.push(s, f, raw);
@@ -195,46 +203,71 @@ pub(super) fn detour(
         if !in_range(to) {
             continue;
         }
-        let Some(interval) = intervals_of(cell)
+        let Some(interval) = cell_of(cell)
+            .1
             .iter()
             .position(|&(f, l)| f <= k + 1 && k < l)
         else {
             continue;
         };
         if around.step_clear(from, to, k) {
-            push(&mut frontier, cell, interval, k + 1, Parent::Own(k));
+            let s = State {
+                cell,
+                interval,
+                k: k + 1,
+                parent: Parent::Own(k),
+                checked_to: None,
+            };
+            push(&mut frontier, s);
         }
     }
     let mut expanded = 0;
     while let Some((state, s)) = frontier.pop() {
-        if s.cell == (0, 0) && intervals_of(s.cell)[s.interval].1 == steps {
+        if let (Some(last), Parent::State(p)) = (s.checked_to, s.parent) {
+            let from = frontier.states[p as usize].cell;
+            let (here, there) = (angles_of(from), angles_of(s.cell));
+            let (here_c, there_c) = (cell_of(from).0, cell_of(s.cell).0);
+            if let Some(k) = (s.k..=last)
+                .find(|&k| around.step_clear_with((here, &here_c), (there, &there_c), k - 1))
+            {
+                let checked = State {
+                    k,
+                    checked_to: None,
+                    ..s
+                };
+                push(&mut frontier, checked);
+            }
+            continue;
+        }
+        if s.cell == (0, 0) && cell_of(s.cell).1[s.interval].1 == steps {
             return Some(path_to(own, &frontier.states, state, &angles_of));
         }
         expanded += 1;
         if expanded > MAX_EXPANSIONS {
             return None;
         }
-        let here = angles_of(s.cell);
-        let here_c = around.capsule(here);
-        let until = intervals_of(s.cell)[s.interval].1;
+        let until = cell_of(s.cell).1[s.interval].1;
         for sa in -1..=1 {
             for sb in -1..=1 {
                 if sa == 0 && sb == 0 {
                     continue;
                 }
                 let cell = (s.cell.0 + sa, s.cell.1 + sb);
-                let there = angles_of(cell);
-                if !in_range(there) {
+                if !in_range(angles_of(cell)) {
                     continue;
                 }
-                let there_c = around.capsule(there);
-                for (interval, &(first, last)) in intervals_of(cell).iter().enumerate() {
+                for (interval, &(first, last)) in cell_of(cell).1.iter().enumerate() {
                     let k0 = (s.k + 1).max(first);
                     let k1 = last.min(until + 1);
-                    if let Some(k) = (k0..=k1).find(|&k| {
-                        around.step_clear_with((here, &here_c), (there, &there_c), k - 1)
-                    }) {
-                        push(&mut frontier, cell, interval, k, Parent::State(state));
+                    if k0 <= k1 {
+                        let unchecked = State {
+                            cell,
+                            interval,
+                            k: k0,
+                            parent: Parent::State(state),
+                            checked_to: Some(k1),
+                        };
+                        push(&mut frontier, unchecked);
                     }
                 }
             }
@@ -256,11 +289,13 @@ struct Frontier {
 impl Frontier {
     /// Adds `s` with its estimate `f` and the estimate before it was
     /// raised to when the target is free (s), unless its cell and interval
-    /// are already reached as early.
+    /// are already reached as early by a checked state.
     fn push(&mut self, s: State, f: f64, raw: f64) {
-        let seen = self.best.entry((s.cell, s.interval)).or_insert(u32::MAX);
-        if s.k < *seen {
-            *seen = s.k;
+        let key = (s.cell, s.interval);
+        if self.best.get(&key).is_none_or(|&seen| s.k < seen) {
+            if s.checked_to.is_none() {
+                self.best.insert(key, s.k);
+            }
             self.open.push(Open {
                 f,
                 raw,
@@ -271,15 +306,21 @@ impl Frontier {
         }
     }
 
-    /// The next state to expand, with its index.
+    /// The next state to check or expand, with its index: a checked
+    /// state is expanded once per cell and interval, an unchecked one
+    /// only while no checked state reaches them as early.
     fn pop(&mut self) -> Option<(u32, State)> {
         while let Some(Open { state, .. }) = self.open.pop() {
             let s = self.states[state as usize];
             let key = (s.cell, s.interval);
-            if self.best.get(&key).is_some_and(|&k| k < s.k) || !self.closed.insert(key) {
-                continue;
+            let best = self.best.get(&key).copied().unwrap_or(u32::MAX);
+            let live = match s.checked_to {
+                None => best >= s.k && self.closed.insert(key),
+                Some(_) => best > s.k && !self.closed.contains(&key),
+            };
+            if live {
+                return Some((state, s));
             }
-            return Some((state, s));
         }
         None
     }
