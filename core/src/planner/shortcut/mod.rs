@@ -73,6 +73,19 @@ pub(super) fn shorten(
         blocker: Cell::new(None),
     };
     let mut taken = 0;
+    // What each robot was last tried with and nothing came of: the
+    // versions of its own and its neighbours' paths, and whether a detour
+    // was among the tries. Every try is a pure function of those paths,
+    // so it is not made again until one of them changes (on the bench,
+    // most robots of a second pass).
+    let mut version = vec![0u64; paths.len()];
+    let mut settled: Vec<Option<(Vec<u64>, bool)>> = vec![None; paths.len()];
+    let versions_around = |version: &[u64], i: usize| -> Vec<u64> {
+        std::iter::once(i)
+            .chain(plane.neighbours(i).iter().copied())
+            .map(|k| version[k])
+            .collect()
+    };
     for _ in 0..PASSES {
         let mut order: Vec<usize> = (0..plane.len())
             .filter(|&i| plane.robots[i].enabled)
@@ -92,28 +105,41 @@ pub(super) fn shorten(
             .filter(|t| t.is_finite())
             .fold(0.0, f64::max);
         for i in order {
+            let o = &mut outcomes[i];
+            let detours = due(o) >= DETOUR_FROM * makespan;
+            let around = versions_around(&version, i);
+            if settled[i]
+                .as_ref()
+                .is_some_and(|(seen, detoured)| *seen == around && (*detoured || !detours))
+            {
+                continue;
+            }
             while let Some((path, wait_end, cut)) = s.pull_in(paths, i) {
                 s.speed[i] = speed_of(plane, &path);
                 paths[i] = path;
-                if outcomes[i].arrival_s >= wait_end {
-                    outcomes[i].arrival_s -= cut;
+                version[i] += 1;
+                if o.arrival_s >= wait_end {
+                    o.arrival_s -= cut;
                 }
                 taken += 1;
             }
-            let o = &mut outcomes[i];
+            // After the waits pulled in: they may bring the arrival earlier.
+            let detours = due(o) >= DETOUR_FROM * makespan;
             let changed = s.finish(paths, i, targets[i], due(o)).or_else(|| {
-                (due(o) >= DETOUR_FROM * makespan)
+                detours
                     .then(|| s.detour(paths, i, targets[i], due(o)))
                     .flatten()
             });
             if let Some((path, arrival)) = changed {
                 s.speed[i] = speed_of(plane, &path);
                 paths[i] = path;
+                version[i] += 1;
                 o.arrived = true;
                 o.arrival_s = arrival;
                 o.reason = None;
                 taken += 1;
             }
+            settled[i] = (version[i] == around[0]).then_some((around, detours));
         }
         if taken == before {
             break;
