@@ -38,7 +38,7 @@ mod sweep;
 mod timing;
 
 use retract::{Scope, advance, retract, retract_retrying, wave};
-use search::{Goal, forget};
+use search::Goal;
 use sweep::Sweep;
 
 /// Orders of precedence tried for a retraction.
@@ -94,8 +94,6 @@ pub(crate) fn resolve(
                     || (angles[i].beta - targets[i].beta).abs() >= tolerance_deg)
         })
         .collect();
-    // What `search` remembers is of this plane only.
-    forget();
     let mut report = Report {
         end_s: t0,
         ..Report::default()
@@ -193,7 +191,6 @@ pub(crate) fn resolve(
             }
         }
     }
-    forget();
     report
 }
 
@@ -740,9 +737,7 @@ pub(super) mod tests {
         let start = angles.clone();
         let cluster: Vec<usize> = BARRING_PAIR.iter().map(|f| f.0).collect();
         let aim: Vec<f64> = angles.iter().map(|a| a.alpha).collect();
-        forget();
         let (waves, done) = retract(&plane, &mut angles, &cluster, &aim, 0.1, Scope::AsMany);
-        forget();
         assert!(
             done,
             "3945 at {:?}, 4166 at {:?}",

@@ -552,9 +552,7 @@ mod tests {
         let retraction = |angles: &[JointAngles], cluster: &[usize]| {
             let mut angles = angles.to_vec();
             let aim: Vec<f64> = angles.iter().map(|x| x.alpha).collect();
-            super::super::search::forget();
             let (waves, done) = retract(&plane, &mut angles, cluster, &aim, margin, Scope::Whole);
-            super::super::search::forget();
             (waves, done)
         };
         let mut found = 0;

@@ -71,12 +71,14 @@ pub(super) enum Goal {
     Partly,
 }
 
-/// [`search_uncached`], remembered: a search is a pure function of the
-/// robot, its goal, the margin and the angles of the robot and of its
-/// neighbours, and the fallback asks the same question again and again
-/// (every wave re-searches every robot still waiting; on a 500-robot plane
-/// most of them wait for many waves). The last answer per robot and goal
-/// is kept with the angles it was given for; [`forget`] clears it.
+/// Robot `i`'s path to `goal`, every other robot standing at `angles`
+/// (see [`search_from`]).
+///
+/// Not remembered between calls: a memo of the last answer per robot,
+/// goal and the angles of the robot and its neighbours was kept here,
+/// and on 30 bench scenarios and `hex:500` and `hex:2000` plans it
+/// answered none of 25,000 searches (the waves of the fallback always
+/// move something first).
 pub(super) fn search(
     plane: &FocalPlane,
     i: usize,
@@ -84,7 +86,7 @@ pub(super) fn search(
     goal: Goal,
     margin_mm: f64,
 ) -> Option<Vec<JointAngles>> {
-    remembered(plane, i, angles, goal, margin_mm, None)
+    search_from(plane, i, angles, goal, margin_mm, None)
 }
 
 /// Whether robot `i` could reach `goal` if its neighbour `absent` were not
@@ -98,57 +100,7 @@ pub(super) fn reachable_without(
     margin_mm: f64,
     absent: usize,
 ) -> bool {
-    remembered(plane, i, angles, goal, margin_mm, Some(absent)).is_some()
-}
-
-/// The memo in front of [`search_uncached`], for [`search`] and
-/// [`reachable_without`].
-fn remembered(
-    plane: &FocalPlane,
-    i: usize,
-    angles: &[JointAngles],
-    goal: Goal,
-    margin_mm: f64,
-    absent: Option<usize>,
-) -> Option<Vec<JointAngles>> {
-    let (tag, ga, gb) = match goal {
-        Goal::Exact(t) => (0u8, t.alpha.to_bits(), t.beta.to_bits()),
-        Goal::Retracted => (1, 0, 0),
-        Goal::Partly => (2, 0, 0),
-        Goal::FoldTowards(alpha) => (3, alpha.to_bits(), 0),
-    };
-    let key = (i, tag, ga, gb, margin_mm.to_bits(), absent);
-    let snapshot: Vec<u64> = std::iter::once(i)
-        .chain(plane.neighbours(i).iter().copied())
-        .flat_map(|k| [angles[k].alpha.to_bits(), angles[k].beta.to_bits()])
-        .collect();
-    if let Some(found) = MEMO.with_borrow(|memo| {
-        memo.get(&key)
-            .filter(|(seen, _)| *seen == snapshot)
-            .map(|(_, path)| path.clone())
-    }) {
-        return found;
-    }
-    let path = search_uncached(plane, i, angles, goal, margin_mm, absent);
-    MEMO.with_borrow_mut(|memo| memo.insert(key, (snapshot, path.clone())));
-    path
-}
-
-/// Clears what [`search`] remembers: at the start and end of a fallback,
-/// whose plane (and so whose robot indices) may differ from the last one.
-pub(super) fn forget() {
-    MEMO.with_borrow_mut(std::collections::HashMap::clear);
-}
-
-/// Robot, goal kind and goal angles, margin (bits), the neighbour left
-/// out -> the angles searched with (bits) and the answer.
-type Memo = std::collections::HashMap<
-    (usize, u8, u64, u64, u64, Option<usize>),
-    (Vec<u64>, Option<Vec<JointAngles>>),
->;
-
-std::thread_local! {
-    static MEMO: std::cell::RefCell<Memo> = std::cell::RefCell::default();
+    search_from(plane, i, angles, goal, margin_mm, Some(absent)).is_some()
 }
 
 /// A* on robot `i`'s joint grid (anchored at its current angles) to `goal`,
@@ -156,7 +108,7 @@ std::thread_local! {
 /// `margin_mm` from every neighbour and fiducial (the start cell is exempt:
 /// it may already be closer, and the search then only leaves it). Cost:
 /// time at full speed.
-fn search_uncached(
+fn search_from(
     plane: &FocalPlane,
     i: usize,
     angles: &[JointAngles],
@@ -653,9 +605,9 @@ mod tests {
                     (&world, Goal::Exact(targets[i])),
                     (&targets, Goal::Retracted),
                 ] {
-                    let with = search_uncached(&plane, i, angles, goal, margin, None);
+                    let with = search_from(&plane, i, angles, goal, margin, None);
                     COARSE.set(false);
-                    let without = search_uncached(&plane, i, angles, goal, margin, None);
+                    let without = search_from(&plane, i, angles, goal, margin, None);
                     COARSE.set(true);
                     assert_eq!(with, without, "seed {seed} robot {i}");
                     searches += 1;
@@ -694,7 +646,7 @@ mod tests {
             (Goal::FoldTowards(60.0), 60.0),
             (Goal::FoldTowards(300.0), 100.0 + turned),
         ] {
-            let cells = search_uncached(&plane, 0, &angles, goal, 0.1, None).unwrap();
+            let cells = search_from(&plane, 0, &angles, goal, 0.1, None).unwrap();
             let end = cells.last().unwrap();
             assert_eq!(end.beta, 180.0);
             assert!(
@@ -722,8 +674,8 @@ mod tests {
             let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
             let targets = a.final_configuration().angles;
             for i in 0..plane.len() {
-                let full = search_uncached(&plane, i, &targets, Goal::Retracted, margin, None);
-                let part = search_uncached(&plane, i, &targets, Goal::Partly, margin, None);
+                let full = search_from(&plane, i, &targets, Goal::Retracted, margin, None);
+                let part = search_from(&plane, i, &targets, Goal::Partly, margin, None);
                 match (full, part) {
                     (Some(full), part) => assert_eq!(Some(full), part, "seed {seed} robot {i}"),
                     (None, Some(cells)) => {
@@ -759,7 +711,6 @@ mod tests {
         for seed in 0..4 {
             let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
             let angles = s.start.angles;
-            forget();
             for i in 0..plane.len() {
                 let path = search(&plane, i, &angles, Goal::Retracted, margin);
                 for &j in plane.neighbours(i) {
@@ -786,7 +737,6 @@ mod tests {
                 }
             }
         }
-        forget();
         assert!(found > 50, "{found} retractions found, {barred} barred");
     }
 }
