@@ -37,9 +37,14 @@ pub(super) fn retract_retrying(
 ) -> Option<Vec<Wave>> {
     let mut order = cluster.to_vec();
     let mut rng = ChaCha8Rng::seed_from_u64(0x5eed);
+    // Orders that end at the same dead end ask the same pair searches.
+    let mut pairs = PairMemo::default();
     for _ in 0..RETRACT_ORDERS {
         let mut trial = angles.to_vec();
-        if let (waves, true) = retract(plane, &mut trial, &order, aim, margin_mm, Scope::Whole) {
+        let scope = Scope::Whole;
+        if let (waves, true) =
+            retract_with(plane, &mut trial, &order, aim, margin_mm, scope, &mut pairs)
+        {
             angles.copy_from_slice(&trial);
             return Some(waves);
         }
@@ -60,6 +65,20 @@ pub(super) fn retract(
     aim: &[f64],
     margin_mm: f64,
     scope: Scope,
+) -> (Vec<Wave>, bool) {
+    let mut pairs = PairMemo::default();
+    retract_with(plane, angles, cluster, aim, margin_mm, scope, &mut pairs)
+}
+
+/// [`retract`], its pair searches remembered in `pairs`.
+fn retract_with(
+    plane: &FocalPlane,
+    angles: &mut [JointAngles],
+    cluster: &[usize],
+    aim: &[f64],
+    margin_mm: f64,
+    scope: Scope,
+    pairs: &mut PairMemo,
 ) -> (Vec<Wave>, bool) {
     // The loop is a function of the cluster's angles: when they come back
     // to where they were, it would go round for ever (a neighbour making
@@ -211,7 +230,7 @@ pub(super) fn retract(
                 if part.is_empty() {
                     // Two arms each in the other's way: a search over
                     // both at once.
-                    let Some(pair) = barring_pair(plane, angles, &todo, margin_mm) else {
+                    let Some(pair) = barring_pair(plane, angles, &todo, margin_mm, pairs) else {
                         return (waves, false);
                     };
                     for wave in pair {
@@ -238,6 +257,7 @@ fn barring_pair(
     angles: &[JointAngles],
     todo: &[usize],
     margin_mm: f64,
+    pairs: &mut PairMemo,
 ) -> Option<Vec<Wave>> {
     let bars =
         |i: usize, j: usize| reachable_without(plane, i, angles, Goal::Retracted, margin_mm, j);
@@ -246,9 +266,31 @@ fn barring_pair(
             .neighbours(i)
             .iter()
             .filter(|&&j| j > i && todo.contains(&j) && bars(i, j) && bars(j, i))
-            .find_map(|&j| pair::retract_pair(plane, angles, i, j, margin_mm))
+            .find_map(|&j| {
+                // The pair search reads the two robots' angles and their
+                // neighbours' (and the margin): nothing else.
+                let key: Vec<u64> = [i, j]
+                    .iter()
+                    .chain(plane.neighbours(i))
+                    .chain(plane.neighbours(j))
+                    .flat_map(|&k| [angles[k].alpha.to_bits(), angles[k].beta.to_bits()])
+                    .chain([i as u64, j as u64, margin_mm.to_bits()])
+                    .collect();
+                pairs
+                    .entry(key)
+                    .or_insert_with(|| pair::retract_pair(plane, angles, i, j, margin_mm))
+                    .clone()
+            })
     })
 }
+
+/// Pair searches ([`pair::retract_pair`]) already made, by what they read:
+/// a search of up to 200,000 states that fails at a dead end is asked
+/// again by every order [`retract_retrying`] tries. `csa plan --layout
+/// hex:500 --seed 360 --revisions 0` (two robots left short) made 50 pair
+/// searches, 10 of them different, 84 s of its 195 s; remembered within
+/// each retry of orders, 165 s (the same plan).
+type PairMemo = std::collections::HashMap<Vec<u64>, Option<Vec<Wave>>>;
 
 /// Puts each robot that moves in `wave` at the end of its path.
 pub(super) fn advance(angles: &mut [JointAngles], wave: &Wave) {
