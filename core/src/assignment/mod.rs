@@ -56,9 +56,13 @@ use crate::targets::Target;
 
 pub use self::repair::{Conflict, GivenUp};
 
-/// Default collision-avoidance envelope between fibres (mm): the CAPF's `D`,
-/// which the planner also uses by default. Adjacent fibres closer than this
-/// would feel each other's repulsion at their targets.
+/// Default smallest distance between adjacent assigned fibres (mm). It is
+/// less than the field's envelope `D` (`CapfParams::envelope_mm`, 7 mm):
+/// adjacent targets 5 to 7 mm apart feel each other's repulsion at their
+/// targets, which the field's fade near the target allows and the
+/// completeness condition counts against their neighbourhood. Keeping them
+/// `D` apart costs hardly a target but makes the condition hold by
+/// construction (`docs/algorithm.md`, the completeness condition).
 pub const DEFAULT_ENVELOPE_MM: f64 = 5.0;
 
 /// The default most matching-and-repair rounds of an assignment.

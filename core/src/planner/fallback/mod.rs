@@ -208,17 +208,23 @@ fn find_attempt(
     for &i in seeds {
         members[i] = true;
     }
+    let mut tried: Option<Vec<usize>> = None;
     for _ in 0..=CLUSTER_GROWTH {
         let cluster: Vec<usize> = (0..n)
             .filter(|&i| members[i] && plane.robots[i].enabled)
             .collect();
-        if cluster.len() > MAX_CLUSTER {
+        // An attempt is a function of the cluster and the angles alone: a
+        // ring that adds nobody (the cluster is the whole plane, or all it
+        // could touch) would fail again the same way, 20 s of searches on
+        // `csa plan --layout hex:500 --seed 220`.
+        if cluster.len() > MAX_CLUSTER || tried.as_ref() == Some(&cluster) {
             return None;
         }
         if let Some(waves) = attempt(plane, angles, targets, &cluster, margin_mm) {
             return Some((cluster, waves));
         }
         members = ring(plane, &members);
+        tried = Some(cluster);
     }
     None
 }
