@@ -57,12 +57,30 @@ pub(super) fn retract_retrying(
         // s of searches.
         let end = dead_end(plane, cluster, &trial);
         if dead_ends.contains(&end) {
-            return None;
+            break;
         }
         dead_ends.push(end);
         order.shuffle(&mut rng);
     }
-    None
+    // Last, every robot folds where its first arm stands: the turns
+    // towards the aims are what can close the way (`csa plan --layout
+    // hex:500 --seed 220 --revisions 0`: 49.0 s of coordination, after
+    // straight waves and a second attempt, and 39.5 s this way).
+    let mut trial = angles.to_vec();
+    let still: Vec<f64> = angles.iter().map(|a| a.alpha).collect();
+    let (waves, done) = retract_with(
+        plane,
+        &mut trial,
+        cluster,
+        &still,
+        margin_mm,
+        Scope::Whole,
+        &mut pairs,
+    );
+    done.then(|| {
+        angles.copy_from_slice(&trial);
+        waves
+    })
 }
 
 /// Where a retraction stopped: the robots of `cluster` short of beta 180
