@@ -39,7 +39,6 @@ pub(super) fn retract_retrying(
     let mut rng = ChaCha8Rng::seed_from_u64(0x5eed);
     // Orders that end at the same dead end ask the same pair searches.
     let mut pairs = PairMemo::default();
-    let mut dead_ends = Vec::new();
     for _ in 0..RETRACT_ORDERS {
         let mut trial = angles.to_vec();
         let scope = Scope::Whole;
@@ -49,17 +48,6 @@ pub(super) fn retract_retrying(
             angles.copy_from_slice(&trial);
             return Some(waves);
         }
-        // An order that ends where an earlier one did (the same robots
-        // short, they and their neighbours at the same angles) is taken
-        // for a dead end no order gets past: on 40 scenarios of `hex:500`
-        // (`csa experiment bench19 --layout hex:500 --trials 40`) no order
-        // after the first ever succeeded, and each further one cost 2 to 5
-        // s of searches.
-        let end = dead_end(plane, cluster, &trial);
-        if dead_ends.contains(&end) {
-            break;
-        }
-        dead_ends.push(end);
         order.shuffle(&mut rng);
     }
     // Last, every robot folds where its first arm stands: the turns
@@ -81,26 +69,6 @@ pub(super) fn retract_retrying(
         angles.copy_from_slice(&trial);
         waves
     })
-}
-
-/// Where a retraction stopped: the robots of `cluster` short of beta 180
-/// degrees, and every robot they can touch, with their angles' bits.
-fn dead_end(
-    plane: &FocalPlane,
-    cluster: &[usize],
-    angles: &[JointAngles],
-) -> Vec<(usize, u64, u64)> {
-    let mut involved = vec![false; plane.len()];
-    for &i in cluster.iter().filter(|&&i| angles[i].beta != 180.0) {
-        involved[i] = true;
-        for &k in plane.neighbours(i) {
-            involved[k] = true;
-        }
-    }
-    (0..plane.len())
-        .filter(|&k| involved[k])
-        .map(|k| (k, angles[k].alpha.to_bits(), angles[k].beta.to_bits()))
-        .collect()
 }
 
 /// Waves that bring every robot of `cluster` to beta 180 degrees from
