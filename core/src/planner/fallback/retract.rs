@@ -27,7 +27,8 @@ pub(super) enum Scope {
 }
 
 /// [`retract`], tried again with the robots in other (seeded, so
-/// reproducible) orders of precedence when an order leads to a dead end.
+/// reproducible) orders of precedence when an order leads to a dead end,
+/// and last with no first arm turning towards its aim.
 pub(super) fn retract_retrying(
     plane: &FocalPlane,
     angles: &mut [JointAngles],
