@@ -40,36 +40,33 @@ pub(super) fn retract_retrying(
     let mut rng = ChaCha8Rng::seed_from_u64(0x5eed);
     // Orders that end at the same dead end ask the same pair searches.
     let mut pairs = PairMemo::default();
-    for _ in 0..RETRACT_ORDERS {
+    let still: Vec<f64> = angles.iter().map(|a| a.alpha).collect();
+    for attempt in 0..=RETRACT_ORDERS {
+        // Last, every robot folds where its first arm stands: the turns
+        // towards the aims are what can close the way (`csa plan --layout
+        // hex:500 --seed 220 --revisions 0`: 49.0 s of coordination, after
+        // straight waves and a second attempt, and 39.5 s this way).
+        let (by, towards) = if attempt < RETRACT_ORDERS {
+            (&order[..], aim)
+        } else {
+            (cluster, &still[..])
+        };
         let mut trial = angles.to_vec();
-        let scope = Scope::Whole;
-        if let (waves, true) =
-            retract_with(plane, &mut trial, &order, aim, margin_mm, scope, &mut pairs)
-        {
+        if let (waves, true) = retract_with(
+            plane,
+            &mut trial,
+            by,
+            towards,
+            margin_mm,
+            Scope::Whole,
+            &mut pairs,
+        ) {
             angles.copy_from_slice(&trial);
             return Some(waves);
         }
         order.shuffle(&mut rng);
     }
-    // Last, every robot folds where its first arm stands: the turns
-    // towards the aims are what can close the way (`csa plan --layout
-    // hex:500 --seed 220 --revisions 0`: 49.0 s of coordination, after
-    // straight waves and a second attempt, and 39.5 s this way).
-    let mut trial = angles.to_vec();
-    let still: Vec<f64> = angles.iter().map(|a| a.alpha).collect();
-    let (waves, done) = retract_with(
-        plane,
-        &mut trial,
-        cluster,
-        &still,
-        margin_mm,
-        Scope::Whole,
-        &mut pairs,
-    );
-    done.then(|| {
-        angles.copy_from_slice(&trial);
-        waves
-    })
+    None
 }
 
 /// Waves that bring every robot of `cluster` to beta 180 degrees from
