@@ -8,7 +8,10 @@
 # 500-robot plane, seconds per plan), HEX1000_TRIALS (10), HEX3000_TRIALS
 # (5) and HEX5000_TRIALS (20: a minute or two per plan), FIELD19_TRIALS and FIELD500_TRIALS
 # (1000 each: the field alone, no fallback, for the confusion matrix of
-# the completeness condition); THREADS (0: every core). SUITES limits the
+# the completeness condition), POPULATIONS_ENVELOPE7_TRIALS and
+# BENCH19_ENVELOPE7_TRIALS (1000 each, condition only: the assignment
+# keeping adjacent fibres the field's 7 mm envelope apart); THREADS (0:
+# every core). SUITES limits the
 # suites run (default all); a suite not run keeps its last report.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,7 +24,7 @@ mkdir -p "$out"
 run() {
   local name=$1 suite=$2 trials=$3
   shift 3
-  case " ${SUITES:-bench19 populations coordination distributions hex500 hex1000 hex3000 hex5000 field19 field500} " in
+  case " ${SUITES:-bench19 populations populations-envelope7 bench19-envelope7 coordination distributions hex500 hex1000 hex3000 hex5000 field19 field500} " in
     *" $name "*) ;;
     *) return 0 ;;
   esac
@@ -31,6 +34,8 @@ run() {
 
 run bench19 bench19 "${BENCH19_TRIALS:-1000}"
 run populations populations "${POPULATIONS_TRIALS:-1000}" --mode condition
+run populations-envelope7 populations "${POPULATIONS_ENVELOPE7_TRIALS:-1000}" --mode condition --envelope 7
+run bench19-envelope7 bench19 "${BENCH19_ENVELOPE7_TRIALS:-1000}" --mode condition --envelope 7
 run coordination coordination "${COORDINATION_TRIALS:-100}"
 run distributions distributions "${DISTRIBUTIONS_TRIALS:-100}"
 run hex500 bench19 "${HEX500_TRIALS:-1000}" --layout hex:500
@@ -57,7 +62,7 @@ bivariate normal) targets, optimal assignment, the paper-bench geometry
 (22.4 mm pitch, 7.4 + 15 mm arms, 2 mm collision buffer), default
 `CapfParams`. How the condition and the fallback work: `docs/algorithm.md`.
 HEAD
-  for suite in bench19 field19 field500 populations coordination distributions hex500 hex1000 hex3000 hex5000; do
+  for suite in bench19 field19 field500 populations populations-envelope7 bench19-envelope7 coordination distributions hex500 hex1000 hex3000 hex5000; do
     [ -f "$out/$suite/README.md" ] || continue
     echo
     sed -e 's/^## /### /' -e 's/^# /## /' \

@@ -403,6 +403,11 @@ fn experiment_inputs_are_checked_before_any_file_is_written() {
             vec!["experiment", "bench19", "--seed", "18446744073709551615"],
             "largest seed",
         ),
+        (
+            vec!["experiment", "bench19", "--envelope", "NaN"],
+            "--envelope",
+        ),
+        (vec!["experiment", "bench19", "--envelope=-1"], "--envelope"),
     ] {
         let mut args = args.clone();
         args.extend(["--out", out.to_str().unwrap()]);
@@ -412,6 +417,67 @@ fn experiment_inputs_are_checked_before_any_file_is_written() {
         assert_eq!(err.lines().count(), 1, "{err}");
         assert!(!out.exists(), "{args:?}");
     }
+}
+
+#[test]
+fn the_experiment_envelope_keeps_adjacent_targets_apart() {
+    let dir = temp_dir("envelope");
+    let held = |extra: &[&str], name: &str| {
+        let out = dir.join(name);
+        let mut args = vec![
+            "experiment",
+            "bench19",
+            "--mode",
+            "condition",
+            "--trials",
+            "20",
+            "--threads",
+            "1",
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        let (code, stdout, err) = csa(&args);
+        assert_eq!(code, 0, "{err}");
+        let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+        (v["header"]["envelope_mm"].as_f64().unwrap(), out)
+    };
+    let (default_mm, five) = held(&[], "5.jsonl");
+    let (seven_mm, seven) = held(&["--envelope", "7"], "7.jsonl");
+    assert_eq!((default_mm, seven_mm), (5.0, 7.0));
+    // The condition fails where adjacent targets are inside the field's
+    // 7 mm envelope; drawn and assigned 7 mm apart, far fewer are.
+    let unrepaired = |path: &std::path::Path| -> u64 {
+        records(path)
+            .iter()
+            .map(|r| r["unrepaired_neighbourhoods"].as_u64().unwrap())
+            .sum()
+    };
+    assert!(
+        unrepaired(&seven) * 4 < unrepaired(&five),
+        "{} against {}",
+        unrepaired(&seven),
+        unrepaired(&five)
+    );
+    // A file from before the option (no envelope in its header) is the
+    // default's run, and resumes as such.
+    let text = std::fs::read_to_string(&five).unwrap();
+    let old = text.replacen(",\"envelope_mm\":5.0", "", 1);
+    assert_ne!(old, text);
+    std::fs::write(&five, &old).unwrap();
+    let (code, _, err) = csa(&[
+        "experiment",
+        "bench19",
+        "--mode",
+        "condition",
+        "--trials",
+        "20",
+        "--out",
+        five.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(std::fs::read_to_string(&five).unwrap(), old);
 }
 
 #[test]

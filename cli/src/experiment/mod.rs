@@ -74,6 +74,10 @@ pub struct Args {
     /// The field's parameters (TOML); missing keys keep their defaults.
     #[arg(long, value_name = "FILE.toml")]
     params: Option<PathBuf>,
+    /// Smallest distance between adjacent fibres (mm), in the scenarios'
+    /// start and targets and in the assignment.
+    #[arg(long, default_value_t = csa_core::assignment::DEFAULT_ENVELOPE_MM)]
+    envelope: f64,
     /// The results file (JSON lines); default `SUITE[-shard-K-of-N].jsonl`.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -113,6 +117,12 @@ pub fn run(args: &Args) -> Result<(), String> {
     for c in &cases {
         plan::coordination(&c.coordination)?;
     }
+    if !(args.envelope.is_finite() && args.envelope >= 0.0) {
+        return Err(format!(
+            "--envelope must be zero or more mm, got {}",
+            args.envelope
+        ));
+    }
     let mut params = plan::params(args.params.as_deref())?;
     if args.mode == "field" {
         params.fallback = false;
@@ -144,6 +154,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         } else {
             0
         },
+        envelope_mm: args.envelope,
         shard,
     };
     let out = args.out.clone().unwrap_or_else(|| {
@@ -191,18 +202,10 @@ pub fn run(args: &Args) -> Result<(), String> {
         )
         .expect("a valid template"),
     );
-    let plan_it = args.mode != "condition";
     let new: Vec<record::Record> = pool.install(|| {
         todo.par_iter()
             .map(|&(c, seed)| {
-                let r = record::run(
-                    &header.cases[c],
-                    &planes[c],
-                    seed,
-                    &params,
-                    plan_it,
-                    header.revisions,
-                );
+                let r = record::run(&header, c, &planes[c], seed);
                 let written = writer.append(&r);
                 bar.inc(1);
                 written.map(|()| r)

@@ -2,13 +2,14 @@
 
 use std::time::Instant;
 
+use csa_core::planner::Job;
 use csa_core::planner::completeness::{MODIFICATION_STEPS, seek};
 use csa_core::planner::revision::observed;
-use csa_core::planner::{CapfParams, Job};
 use csa_core::scenario::plane_radius_mm;
 use csa_core::{AssignmentOptions, Distribution, FocalPlane, Scenario, ScenarioSpec, assign};
 use serde::{Deserialize, Serialize};
 
+use super::store::Header;
 use super::suite::Case;
 
 /// What one scenario gave. Everything but `timing` is a function of the
@@ -106,17 +107,10 @@ pub struct Timing {
     pub revise_ms: f64,
 }
 
-/// Runs `case` on `seed`; `plan` false stops after the condition.
-/// `revisions`: at most this many revisions of an assignment whose plan
-/// leaves robots short.
-pub fn run(
-    case: &Case,
-    plane: &FocalPlane,
-    seed: u64,
-    params: &CapfParams,
-    plan: bool,
-    revisions: usize,
-) -> Record {
+/// Runs the run's case `c` on `seed`, on `plane` (the case's plane): the
+/// header's mode says whether to plan or stop after the condition.
+pub fn run(header: &Header, c: usize, plane: &FocalPlane, seed: u64) -> Record {
+    let case = &header.cases[c];
     let mut record = Record {
         case: case.name.clone(),
         seed,
@@ -131,7 +125,7 @@ pub fn run(
         planned: None,
         timing: Timing::default(),
     };
-    if let Err(e) = fill(&mut record, case, plane, seed, params, plan, revisions) {
+    if let Err(e) = fill(&mut record, header, case, plane, seed) {
         record.error = Some(e);
     }
     record
@@ -139,13 +133,12 @@ pub fn run(
 
 fn fill(
     record: &mut Record,
+    header: &Header,
     case: &Case,
     plane: &FocalPlane,
     seed: u64,
-    params: &CapfParams,
-    plan: bool,
-    revisions: usize,
 ) -> Result<(), String> {
+    let params = &header.params;
     let ms = |clock: Instant| clock.elapsed().as_secs_f64() * 1e3;
     let clock = Instant::now();
     let radius = plane_radius_mm(plane);
@@ -155,10 +148,14 @@ fn fill(
         } else {
             Distribution::uniform_for(radius)
         },
+        envelope_mm: header.envelope_mm,
         ..ScenarioSpec::uniform(plane, seed)
     };
     let s = Scenario::generate(plane, &spec).map_err(|e| e.to_string())?;
-    let options = AssignmentOptions::default();
+    let options = AssignmentOptions {
+        envelope_mm: header.envelope_mm,
+        ..AssignmentOptions::default()
+    };
     let a = assign(plane, &s.start, &s.targets, &options).map_err(|e| e.to_string())?;
     let targets = a.final_configuration();
     record.assigned = a.assigned;
@@ -177,7 +174,7 @@ fn fill(
         record.neighbourhood_rounds[k.min(5)] += 1;
         record.unrepaired_neighbourhoods += usize::from(!v.complete);
     }
-    if !plan {
+    if header.mode == "condition" {
         return Ok(());
     }
     let coordination = crate::plan::coordination(&case.coordination)?;
@@ -205,7 +202,7 @@ fn fill(
         neighbourhoods,
         revised: None,
     });
-    if o.complete || revisions == 0 {
+    if o.complete || header.revisions == 0 {
         return Ok(());
     }
     let clock = Instant::now();
@@ -217,7 +214,9 @@ fn fill(
         coordination,
         params,
     };
-    let r = job.revise(a, p, revisions).map_err(|e| e.to_string())?;
+    let r = job
+        .revise(a, p, header.revisions)
+        .map_err(|e| e.to_string())?;
     record.timing.revise_ms = ms(clock);
     let o = &r.plan.outcome;
     if let Some(planned) = &mut record.planned {

@@ -47,11 +47,16 @@ pub fn write(
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "# csa experiment `{}`{}: measured beside the seed paper\n",
+        "# csa experiment `{}`{}{}: measured beside the seed paper\n",
         header.suite,
         match header.cases.first().map(|c| c.layout.as_str()) {
             Some(l) if header.suite != "populations" && l != "bench19" => format!(" on `{l}`"),
             _ => String::new(),
+        },
+        if header.envelope_mm == csa_core::assignment::DEFAULT_ENVELOPE_MM {
+            String::new()
+        } else {
+            format!(", adjacent fibres {} mm apart", header.envelope_mm)
         }
     );
     let _ = writeln!(
@@ -170,6 +175,9 @@ fn command(header: &Header) -> String {
         }
     } else if let Some(l) = layouts.first().filter(|l| **l != "bench19") {
         let _ = write!(cmd, " --layout {l}");
+    }
+    if header.envelope_mm != csa_core::assignment::DEFAULT_ENVELOPE_MM {
+        let _ = write!(cmd, " --envelope {}", header.envelope_mm);
     }
     if header.params != csa_core::planner::CapfParams::default() {
         cmd.push_str(" --params FILE.toml");

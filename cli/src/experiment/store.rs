@@ -8,6 +8,7 @@ use std::io::Write;
 use std::path::Path;
 use std::sync::Mutex;
 
+use csa_core::assignment::DEFAULT_ENVELOPE_MM;
 use csa_core::planner::CapfParams;
 use serde::{Deserialize, Serialize};
 
@@ -38,8 +39,17 @@ pub struct Header {
     /// (0: none; files from before revisions have none).
     #[serde(default)]
     pub revisions: usize,
+    /// The smallest distance between adjacent fibres, in the scenarios'
+    /// draws and in the assignment (mm; files from before it was an option
+    /// used the default).
+    #[serde(default = "default_envelope_mm")]
+    pub envelope_mm: f64,
     /// The slice of the suite this file holds (none: all of it).
     pub shard: Option<Shard>,
+}
+
+fn default_envelope_mm() -> f64 {
+    DEFAULT_ENVELOPE_MM
 }
 
 /// The format tag of a results file.
