@@ -72,6 +72,10 @@ pub struct Setup {
     pub params: CapfParams,
     /// Joint speeds, alpha and beta (deg/s).
     pub speeds_dps: (f64, f64),
+    /// Smallest distance between adjacent fibres (mm), in the drawn start
+    /// and targets and in the assignment (`AssignmentOptions::envelope_mm`).
+    #[serde(default = "default_fibre_spacing_mm")]
+    pub fibre_spacing_mm: f64,
     /// Start from these angles (plane order, deg) instead of the
     /// scenario's: the bench's current configuration, for a plan to submit.
     #[serde(default)]
@@ -89,9 +93,14 @@ impl Default for Setup {
             coordination: Coordination::Direct,
             params: CapfParams::default(),
             speeds_dps: (12.0, 12.0),
+            fibre_spacing_mm: default_fibre_spacing_mm(),
             start: None,
         }
     }
+}
+
+fn default_fibre_spacing_mm() -> f64 {
+    csa_core::assignment::DEFAULT_ENVELOPE_MM
 }
 
 /// A parameter swept in the explore view.

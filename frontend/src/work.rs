@@ -68,6 +68,7 @@ fn options(setup: &Setup) -> Result<AssignmentOptions, String> {
     })?;
     Ok(AssignmentOptions {
         strategy,
+        envelope_mm: setup.fibre_spacing_mm,
         ..AssignmentOptions::default()
     })
 }
@@ -114,6 +115,7 @@ fn targets(
     let spec = ScenarioSpec {
         distribution,
         start: StartKind::Previous,
+        envelope_mm: options.envelope_mm,
         ..ScenarioSpec::uniform(plane, seed)
     };
     let s = Scenario::generate(plane, &spec).map_err(|e| e.to_string())?;
@@ -289,12 +291,13 @@ pub fn get_param(setup: &Setup, field: &str) -> f64 {
         "straight_finish" => f64::from(u8::from(p.straight_finish)),
         "alpha_speed_dps" => setup.speeds_dps.0,
         "beta_speed_dps" => setup.speeds_dps.1,
+        "fibre_spacing_mm" => setup.fibre_spacing_mm,
         _ => f64::NAN,
     }
 }
 
 /// Sets the `CapfParams` field `name` (or a joint speed, `alpha_speed_dps`
-/// / `beta_speed_dps`) to `value`.
+/// / `beta_speed_dps`, or the assignment's `fibre_spacing_mm`) to `value`.
 pub fn set_param(setup: &mut Setup, name: &str, value: f64) -> Result<(), String> {
     let p = &mut setup.params;
     match name {
@@ -317,6 +320,7 @@ pub fn set_param(setup: &mut Setup, name: &str, value: f64) -> Result<(), String
         "straight_finish" => p.straight_finish = value != 0.0,
         "alpha_speed_dps" => setup.speeds_dps.0 = value,
         "beta_speed_dps" => setup.speeds_dps.1 = value,
+        "fibre_spacing_mm" => setup.fibre_spacing_mm = value,
         other => return Err(format!("no parameter {other:?}")),
     }
     Ok(())
@@ -556,5 +560,52 @@ mod condition_tests {
             held(&wide) < held(&CapfParams::default()),
             "a wider envelope D fails more neighbourhoods"
         );
+    }
+
+    #[test]
+    fn fibres_kept_the_envelope_apart_hold_the_condition() {
+        // Over a few seeds of the bench: where adjacent fibres are drawn
+        // and assigned D = 7 mm apart, no pair of adjacent targets is
+        // inside the envelope, and far fewer neighbourhoods fail.
+        let failing = |spacing_mm: f64| -> usize {
+            (1..=4)
+                .map(|seed| {
+                    let setup = Setup {
+                        seed,
+                        fibre_spacing_mm: spacing_mm,
+                        ..Setup::default()
+                    };
+                    let plane = plane(&setup).unwrap();
+                    let options = options(&setup).unwrap();
+                    let (start, targets) = targets(&setup, &plane, seed, &options).unwrap();
+                    let goal = assign(&plane, &start, &targets, &options)
+                        .unwrap()
+                        .final_configuration();
+                    let fibres: Vec<_> = (0..plane.len())
+                        .map(|i| plane.pose(i, goal.angles[i]).fibre)
+                        .collect();
+                    completeness::seek(&plane, &fibres, &setup.params)
+                        .verdicts
+                        .iter()
+                        .filter(|v| !v.complete)
+                        .count()
+                })
+                .sum()
+        };
+        let (five, seven) = (failing(5.0), failing(7.0));
+        assert!(
+            seven * 3 < five,
+            "{seven} failing with 7 mm, {five} with 5 mm"
+        );
+    }
+
+    #[test]
+    fn a_negative_fibre_spacing_is_refused() {
+        let setup = Setup {
+            fibre_spacing_mm: -1.0,
+            ..Setup::default()
+        };
+        let e = plan(&setup, &|| 0.0, &mut |_, _, _| {}).err().unwrap();
+        assert!(e.contains("envelope"), "{e}");
     }
 }

@@ -166,6 +166,7 @@ pub fn ExploreView() -> impl IntoView {
                         <option value="envelope_mm">"D (mm)"</option>
                         <option value="safety_mm">"d (mm)"</option>
                         <option value="gain">"gain (1/s)"</option>
+                        <option value="fibre_spacing_mm">"fibre spacing (mm)"</option>
                     </select>
                 </label>
                 <label>" values " <input type="text" prop:value=move || values.get() on:change=move |e| values.set(event_target_value(&e)) /></label>

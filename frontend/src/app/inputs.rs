@@ -213,6 +213,7 @@ pub fn SetupForm() -> impl IntoView {
                     <option value="nearest">"nearest"</option>
                     <option value="max-distribution">"max-distribution"</option>
                 </select>
+                <ParamInput field="fibre_spacing_mm" label="fibre spacing" unit="mm" min=0.0 max=15.0 step=0.5 />
                 <select data-testid="coordination" prop:value=move || setup.with(|s| if s.coordination == Coordination::Direct { "direct" } else { "two-phase" })
                     on:change=move |e| { let v = event_target_value(&e); setup.update(|s| s.coordination = if v == "two-phase" { Coordination::TwoPhase } else { Coordination::Direct }) }>
                     <option value="direct">"direct"</option>
