@@ -102,16 +102,10 @@ impl AssignArgs {
             "stay" => Park::Stay,
             other => return Err(format!("unknown park {other:?}; expected fold or stay")),
         };
-        if !(self.envelope.is_finite() && self.envelope >= 0.0) {
-            return Err(format!(
-                "--envelope must be zero or more mm, got {}",
-                self.envelope
-            ));
-        }
         Ok(AssignmentOptions {
             strategy,
             park,
-            envelope_mm: self.envelope,
+            envelope_mm: envelope_mm(self.envelope)?,
             reach: ReachOptions {
                 disabled_far_side: self.disabled_far_side,
             },
@@ -197,4 +191,14 @@ pub fn targets(
         "fingerprint": format!("{:016x}", s.fingerprint()),
     });
     Ok((s.start, s.targets, source))
+}
+
+/// `--envelope` checked: the smallest distance between adjacent fibres
+/// (mm), zero or more.
+pub fn envelope_mm(value: f64) -> Result<f64, String> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(format!("--envelope must be zero or more mm, got {value}"))
+    }
 }

@@ -466,17 +466,7 @@ fn the_experiment_envelope_keeps_adjacent_targets_apart() {
     let old = text.replacen(",\"envelope_mm\":5.0", "", 1);
     assert_ne!(old, text);
     std::fs::write(&five, &old).unwrap();
-    let (code, _, err) = csa(&[
-        "experiment",
-        "bench19",
-        "--mode",
-        "condition",
-        "--trials",
-        "20",
-        "--out",
-        five.to_str().unwrap(),
-    ]);
-    assert_eq!(code, 0, "{err}");
+    held(&[], "5.jsonl");
     assert_eq!(std::fs::read_to_string(&five).unwrap(), old);
 }
 

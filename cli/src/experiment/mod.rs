@@ -117,12 +117,7 @@ pub fn run(args: &Args) -> Result<(), String> {
     for c in &cases {
         plan::coordination(&c.coordination)?;
     }
-    if !(args.envelope.is_finite() && args.envelope >= 0.0) {
-        return Err(format!(
-            "--envelope must be zero or more mm, got {}",
-            args.envelope
-        ));
-    }
+    let envelope_mm = crate::inputs::envelope_mm(args.envelope)?;
     let mut params = plan::params(args.params.as_deref())?;
     if args.mode == "field" {
         params.fallback = false;
@@ -154,7 +149,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         } else {
             0
         },
-        envelope_mm: args.envelope,
+        envelope_mm,
         shard,
     };
     let out = args.out.clone().unwrap_or_else(|| {
