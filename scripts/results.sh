@@ -8,9 +8,10 @@
 # 500-robot plane, seconds per plan), HEX1000_TRIALS (10), HEX3000_TRIALS
 # (5) and HEX5000_TRIALS (20: a minute or two per plan), FIELD19_TRIALS and FIELD500_TRIALS
 # (1000 each: the field alone, no fallback, for the confusion matrix of
-# the completeness condition), POPULATIONS_ENVELOPE7_TRIALS and
-# BENCH19_ENVELOPE7_TRIALS (1000 each, condition only: the assignment
-# keeping adjacent fibres the field's 7 mm envelope apart); THREADS (0:
+# the completeness condition), POPULATIONS_ENVELOPE5_TRIALS and
+# BENCH19_ENVELOPE5_TRIALS (1000 each, condition only: adjacent fibres
+# 5 mm apart, the default before 2026-12-17, inside the field's 7 mm
+# envelope D); THREADS (0:
 # every core). SUITES limits the
 # suites run (default all); a suite not run keeps its last report.
 set -euo pipefail
@@ -24,7 +25,7 @@ mkdir -p "$out"
 run() {
   local name=$1 suite=$2 trials=$3
   shift 3
-  case " ${SUITES:-bench19 populations populations-envelope7 bench19-envelope7 coordination distributions hex500 hex1000 hex3000 hex5000 field19 field500} " in
+  case " ${SUITES:-bench19 populations populations-envelope5 bench19-envelope5 coordination distributions hex500 hex1000 hex3000 hex5000 field19 field500} " in
     *" $name "*) ;;
     *) return 0 ;;
   esac
@@ -34,8 +35,8 @@ run() {
 
 run bench19 bench19 "${BENCH19_TRIALS:-1000}"
 run populations populations "${POPULATIONS_TRIALS:-1000}" --mode condition
-run populations-envelope7 populations "${POPULATIONS_ENVELOPE7_TRIALS:-1000}" --mode condition --envelope 7
-run bench19-envelope7 bench19 "${BENCH19_ENVELOPE7_TRIALS:-1000}" --mode condition --envelope 7
+run populations-envelope5 populations "${POPULATIONS_ENVELOPE5_TRIALS:-1000}" --mode condition --envelope 5
+run bench19-envelope5 bench19 "${BENCH19_ENVELOPE5_TRIALS:-1000}" --mode condition --envelope 5
 run coordination coordination "${COORDINATION_TRIALS:-100}"
 run distributions distributions "${DISTRIBUTIONS_TRIALS:-100}"
 run hex500 bench19 "${HEX500_TRIALS:-1000}" --layout hex:500
@@ -62,7 +63,7 @@ bivariate normal) targets, optimal assignment, the paper-bench geometry
 (22.4 mm pitch, 7.4 + 15 mm arms, 2 mm collision buffer), default
 `CapfParams`. How the condition and the fallback work: `docs/algorithm.md`.
 HEAD
-  for suite in bench19 field19 field500 populations populations-envelope7 bench19-envelope7 coordination distributions hex500 hex1000 hex3000 hex5000; do
+  for suite in bench19 field19 field500 populations populations-envelope5 bench19-envelope5 coordination distributions hex500 hex1000 hex3000 hex5000; do
     [ -f "$out/$suite/README.md" ] || continue
     echo
     sed -e 's/^## /### /' -e 's/^# /## /' \

@@ -443,9 +443,9 @@ fn the_experiment_envelope_keeps_adjacent_targets_apart() {
         let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
         (v["header"]["envelope_mm"].as_f64().unwrap(), out)
     };
-    let (default_mm, five) = held(&[], "5.jsonl");
-    let (seven_mm, seven) = held(&["--envelope", "7"], "7.jsonl");
-    assert_eq!((default_mm, seven_mm), (5.0, 7.0));
+    let (five_mm, five) = held(&["--envelope", "5"], "5.jsonl");
+    let (default_mm, seven) = held(&[], "7.jsonl");
+    assert_eq!((five_mm, default_mm), (5.0, 7.0));
     // The condition fails where adjacent targets are inside the field's
     // 7 mm envelope; drawn and assigned 7 mm apart, far fewer are.
     let unrepaired = |path: &std::path::Path| -> u64 {
@@ -460,13 +460,13 @@ fn the_experiment_envelope_keeps_adjacent_targets_apart() {
         unrepaired(&seven),
         unrepaired(&five)
     );
-    // A file from before the option (no envelope in its header) is the
-    // default's run, and resumes as such.
+    // A file from before the option (no envelope in its header) is a run
+    // at 5 mm, the default then, and resumes as such.
     let text = std::fs::read_to_string(&five).unwrap();
     let old = text.replacen(",\"envelope_mm\":5.0", "", 1);
     assert_ne!(old, text);
     std::fs::write(&five, &old).unwrap();
-    held(&[], "5.jsonl");
+    held(&["--envelope", "5"], "5.jsonl");
     assert_eq!(std::fs::read_to_string(&five).unwrap(), old);
 }
 

@@ -233,4 +233,4 @@ fn same_seed_same_scenario_everywhere() {
     assert_eq!(a.fingerprint(), EXPECTED_BENCH_SEED_42);
 }
 
-const EXPECTED_BENCH_SEED_42: u64 = 0x735e_b80a_527b_ff51;
+const EXPECTED_BENCH_SEED_42: u64 = 0xcdbe_1e78_1651_fc37;

@@ -141,11 +141,11 @@ mod tests {
         s.params.fallback = false;
         s.params.fallback_from_start = false;
         s.params.straight_finish = false;
-        s.fibre_spacing_mm = 7.0;
+        s.fibre_spacing_mm = 5.0;
         let q = to_query(&s);
         assert_eq!(
             q,
-            "layout=hex:500&disabled=3,7&targets=normal&seed=42&coordination=two-phase&l2=5.5&d=3.5&fallback=0&restart=0&straight=0&vb=10&spacing=7"
+            "layout=hex:500&disabled=3,7&targets=normal&seed=42&coordination=two-phase&l2=5.5&d=3.5&fallback=0&restart=0&straight=0&vb=10&spacing=5"
         );
         let (back, problems) = from_query(&format!("?{q}"));
         assert!(problems.is_empty(), "{problems:?}");

@@ -193,29 +193,29 @@ async fn the_planner_plans_plays_and_exports_in_the_browser() {
     assert_eq!(text(c, "complete").await, "yes");
     assert!(text(c, "verified").await.starts_with("no collision"));
 
-    // Fibres kept the envelope D apart: planned again, seed 1's
-    // neighbourhoods all hold (with 5 mm some fail), and the link says so.
-    let risky_5mm = risky(c).await;
-    assert!(risky_5mm > 0, "seed 1 has failing neighbourhoods at 5 mm");
-    set_value(c, "param-fibre_spacing_mm", "7", "change").await;
+    // Fibres are kept the envelope D = 7 mm apart by default, and seed 1's
+    // neighbourhoods all hold; with 5 mm, planned again, some fail (the
+    // plan still completes), and the link says so.
+    assert_eq!(risky(c).await, 0, "seed 1 holds everywhere at 7 mm");
+    set_value(c, "param-fibre_spacing_mm", "5", "change").await;
     click(c, "plan").await;
     let deadline = Instant::now() + Duration::from_secs(60);
-    while risky(c).await > 0
+    while risky(c).await == 0
         || c.find(Locator::Css("[data-testid=browser-ms]"))
             .await
             .is_err()
     {
         assert!(
             Instant::now() < deadline,
-            "no plan with 7 mm: {}",
+            "no failing neighbourhood with 5 mm: {}",
             page_text(c).await
         );
         tokio::time::sleep(Duration::from_millis(200)).await;
     }
     assert_eq!(text(c, "complete").await, "yes");
     let url = c.current_url().await.unwrap();
-    assert!(url.query().unwrap_or("").contains("spacing=7"), "{url}");
-    set_value(c, "param-fibre_spacing_mm", "5", "change").await;
+    assert!(url.query().unwrap_or("").contains("spacing=5"), "{url}");
+    set_value(c, "param-fibre_spacing_mm", "7", "change").await;
 
     // 500 robots.
     set_value(c, "layout", "hex", "change").await;

@@ -8,7 +8,6 @@ use std::io::Write;
 use std::path::Path;
 use std::sync::Mutex;
 
-use csa_core::assignment::DEFAULT_ENVELOPE_MM;
 use csa_core::planner::CapfParams;
 use serde::{Deserialize, Serialize};
 
@@ -41,15 +40,17 @@ pub struct Header {
     pub revisions: usize,
     /// The smallest distance between adjacent fibres, in the scenarios'
     /// draws and in the assignment (mm; files from before it was an option
-    /// used the default).
+    /// used 5 mm, the default then).
     #[serde(default = "default_envelope_mm")]
     pub envelope_mm: f64,
     /// The slice of the suite this file holds (none: all of it).
     pub shard: Option<Shard>,
 }
 
+/// The spacing of results files written before it was recorded (mm): the
+/// default of the time, not today's `DEFAULT_ENVELOPE_MM`.
 fn default_envelope_mm() -> f64 {
-    DEFAULT_ENVELOPE_MM
+    5.0
 }
 
 /// The format tag of a results file.

@@ -56,14 +56,16 @@ use crate::targets::Target;
 
 pub use self::repair::{Conflict, GivenUp};
 
-/// Default smallest distance between adjacent assigned fibres (mm). It is
-/// less than the field's envelope `D` (`CapfParams::envelope_mm`, 7 mm):
-/// adjacent targets 5 to 7 mm apart feel each other's repulsion at their
-/// targets, which the field's fade near the target allows and the
-/// completeness condition counts against their neighbourhood. Keeping them
-/// `D` apart costs hardly a target but makes the condition hold by
-/// construction (`docs/algorithm.md`, the completeness condition).
-pub const DEFAULT_ENVELOPE_MM: f64 = 5.0;
+/// Default smallest distance between adjacent assigned fibres (mm): the
+/// field's envelope `D` (`CapfParams::envelope_mm`, 7 mm). Adjacent targets
+/// closer than `D` feel each other's repulsion at their targets, so the
+/// completeness condition fails for their neighbourhood by construction
+/// (the field's fade near the target still lets them arrive). Keeping them
+/// `D` apart costs about 0.2 % of the bench's targets and 0.04 % at 500
+/// robots, and makes the condition hold with no modification round in 988
+/// of 1000 bench scenarios against 348 at 5 mm (`docs/algorithm.md`, the
+/// completeness condition). The default was 5 mm until 2026-12-17.
+pub const DEFAULT_ENVELOPE_MM: f64 = 7.0;
 
 /// The default most matching-and-repair rounds of an assignment.
 pub const DEFAULT_MAX_ROUNDS: usize = 4;
