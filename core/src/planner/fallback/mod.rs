@@ -37,7 +37,7 @@ mod search;
 mod sweep;
 mod timing;
 
-use retract::{Scope, advance, retract, retract_retrying, wave};
+use retract::{PairMemo, Scope, advance, retract, retract_retrying, wave};
 use search::Goal;
 use sweep::Sweep;
 
@@ -114,6 +114,8 @@ pub(crate) fn resolve(
     // later-wave move that meets it waits for it in turn, so two moves that
     // meet keep their wave order and all others may overlap in time.
     let mut history: Vec<Vec<(Sweep, f64)>> = (0..n).map(|_| Vec::new()).collect();
+    // Attempts that meet the same dead end ask the same pair searches.
+    let mut pairs = PairMemo::default();
     let at_target = |i: usize, a: &[JointAngles]| {
         (a[i].alpha - targets[i].alpha).abs() < tolerance_deg
             && (a[i].beta - targets[i].beta).abs() < tolerance_deg
@@ -140,7 +142,7 @@ pub(crate) fn resolve(
             .copied()
             .filter(|&i| plane.robots[i].enabled)
             .collect();
-        let mut found = find_attempt(plane, angles, targets, &seeds, margin_mm);
+        let mut found = find_attempt(plane, angles, targets, &seeds, margin_mm, &mut pairs);
         // No fold-and-deploy from here: send whoever can go straight to
         // its target, then try again from the new configuration. Not for a
         // cluster too large to attempt whole: the partial attempt that
@@ -151,7 +153,7 @@ pub(crate) fn resolve(
             let direct = straight_waves(plane, angles, targets, &enabled, margin_mm);
             if !direct.is_empty() {
                 apply(&direct, paths, angles, &mut history, arrival_s, &mut report);
-                found = find_attempt(plane, angles, targets, &seeds, margin_mm);
+                found = find_attempt(plane, angles, targets, &seeds, margin_mm, &mut pairs);
             }
         }
         if let Some((_, waves)) = found {
@@ -160,7 +162,7 @@ pub(crate) fn resolve(
         }
         // No attempt brings the whole cluster in (or it is too large to
         // try): bring in whom a partial one can, if that is more.
-        let mut partial = attempt_partly(plane, angles, targets, &enabled, margin_mm);
+        let mut partial = attempt_partly(plane, angles, targets, &enabled, margin_mm, &mut pairs);
         let mut after = angles.to_vec();
         for wave in &partial.waves {
             advance(&mut after, wave);
@@ -202,6 +204,7 @@ fn find_attempt(
     targets: &[JointAngles],
     seeds: &[usize],
     margin_mm: f64,
+    pairs: &mut PairMemo,
 ) -> Option<(Vec<usize>, Vec<Wave>)> {
     let n = plane.len();
     let mut members = vec![false; n];
@@ -220,7 +223,7 @@ fn find_attempt(
         if cluster.len() > MAX_CLUSTER || tried.as_ref() == Some(&cluster) {
             return None;
         }
-        if let Some(waves) = attempt(plane, angles, targets, &cluster, margin_mm) {
+        if let Some(waves) = attempt(plane, angles, targets, &cluster, margin_mm, pairs) {
             return Some((cluster, waves));
         }
         members = ring(plane, &members);
@@ -373,13 +376,14 @@ fn attempt(
     targets: &[JointAngles],
     cluster: &[usize],
     margin_mm: f64,
+    pairs: &mut PairMemo,
 ) -> Option<Vec<Wave>> {
     let deploy_aim = deploy_aim(plane, angles, targets);
     let mut back = at_targets(angles, cluster, targets);
-    let unfold = retract_retrying(plane, &mut back, cluster, &deploy_aim, margin_mm)?;
+    let unfold = retract_retrying(plane, &mut back, cluster, &deploy_aim, margin_mm, pairs)?;
     let fold_aim: Vec<f64> = back.iter().map(|a| a.alpha).collect();
     let mut out = angles.to_vec();
-    let fold = retract_retrying(plane, &mut out, cluster, &fold_aim, margin_mm)?;
+    let fold = retract_retrying(plane, &mut out, cluster, &fold_aim, margin_mm, pairs)?;
     let (turn, stuck) = turns(plane, &out, &back, cluster, margin_mm);
     stuck.is_empty().then(|| join(fold, turn, unfold))
 }
@@ -469,6 +473,7 @@ fn attempt_partly(
     targets: &[JointAngles],
     cluster: &[usize],
     margin_mm: f64,
+    pairs: &mut PairMemo,
 ) -> Partial {
     let mut left_out = Vec::new();
     // Keeps the robots of `going` for which `keep` holds, and says why
@@ -493,6 +498,7 @@ fn attempt_partly(
         &deploy_aim,
         margin_mm,
         Scope::AsMany,
+        pairs,
     );
     let mut going = cluster.to_vec();
     leave_out(&mut going, &|i| {
@@ -503,7 +509,15 @@ fn attempt_partly(
     });
     let fold_aim: Vec<f64> = probe.iter().map(|a| a.alpha).collect();
     let mut out = angles.to_vec();
-    let (fold, _) = retract(plane, &mut out, &going, &fold_aim, margin_mm, Scope::AsMany);
+    let (fold, _) = retract(
+        plane,
+        &mut out,
+        &going,
+        &fold_aim,
+        margin_mm,
+        Scope::AsMany,
+        pairs,
+    );
     leave_out(&mut going, &|i| {
         (out[i].beta == 180.0)
             .then_some(())
@@ -547,6 +561,7 @@ fn attempt_partly(
             &deploy_aim,
             margin_mm,
             Scope::AsMany,
+            pairs,
         );
         let retracted = |i: usize| {
             (back[i].beta == 180.0).then_some(()).ok_or_else(|| {
@@ -673,8 +688,14 @@ pub(super) mod tests {
                 continue;
             }
             let cluster: Vec<usize> = (0..plane.len()).filter(|&i| i != k).collect();
-            let Partial { waves, left_out } =
-                attempt_partly(&plane, &start, &targets, &cluster, margin);
+            let Partial { waves, left_out } = attempt_partly(
+                &plane,
+                &start,
+                &targets,
+                &cluster,
+                margin,
+                &mut PairMemo::default(),
+            );
             if waves.is_empty() {
                 continue;
             }
@@ -743,7 +764,15 @@ pub(super) mod tests {
         let start = angles.clone();
         let cluster: Vec<usize> = BARRING_PAIR.iter().map(|f| f.0).collect();
         let aim: Vec<f64> = angles.iter().map(|a| a.alpha).collect();
-        let (waves, done) = retract(&plane, &mut angles, &cluster, &aim, 0.1, Scope::AsMany);
+        let (waves, done) = retract(
+            &plane,
+            &mut angles,
+            &cluster,
+            &aim,
+            0.1,
+            Scope::AsMany,
+            &mut PairMemo::default(),
+        );
         assert!(
             done,
             "3945 at {:?}, 4166 at {:?}",

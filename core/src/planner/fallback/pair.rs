@@ -11,7 +11,9 @@
 //! the sweep rule schedules them as any other.
 
 use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashMap};
+use std::collections::BinaryHeap;
+
+use rustc_hash::FxHashMap;
 
 use crate::focal_plane::FocalPlane;
 use crate::robot::JointAngles;
@@ -66,7 +68,7 @@ pub(super) fn retract_pair(
             .map(|&f| c.clearance_to_circle(&plane.fiducials[f].circle));
         robots.chain(posts).fold(f64::INFINITY, f64::min)
     };
-    let mut still_memo: HashMap<(usize, i64, i64), f64> = HashMap::new();
+    let mut still_memo: FxHashMap<(usize, i64, i64), f64> = FxHashMap::default();
     let mut still_at = |r: usize, k: (i64, i64)| {
         *still_memo
             .entry((r, k.0, k.1))
@@ -102,8 +104,9 @@ pub(super) fn retract_pair(
     };
     type State = [(i64, i64); 2];
     let start: State = [(0, 0), (0, 0)];
-    let mut cost: HashMap<State, f64> = HashMap::from([(start, 0.0)]);
-    let mut parent: HashMap<State, State> = HashMap::new();
+    let mut cost: FxHashMap<State, f64> = FxHashMap::default();
+    cost.insert(start, 0.0);
+    let mut parent: FxHashMap<State, State> = FxHashMap::default();
     let mut open = BinaryHeap::new();
     let nanos = |t: f64| (t * 1e9).round() as i64;
     open.push((Reverse(nanos(to_go(&start))), start));

@@ -35,11 +35,10 @@ pub(super) fn retract_retrying(
     cluster: &[usize],
     aim: &[f64],
     margin_mm: f64,
+    pairs: &mut PairMemo,
 ) -> Option<Vec<Wave>> {
     let mut order = cluster.to_vec();
     let mut rng = ChaCha8Rng::seed_from_u64(0x5eed);
-    // Orders that end at the same dead end ask the same pair searches.
-    let mut pairs = PairMemo::default();
     let still: Vec<f64> = angles.iter().map(|a| a.alpha).collect();
     for attempt in 0..=RETRACT_ORDERS {
         // Last, every robot folds where its first arm stands: the turns
@@ -52,14 +51,14 @@ pub(super) fn retract_retrying(
             (cluster, &still[..])
         };
         let mut trial = angles.to_vec();
-        if let (waves, true) = retract_with(
+        if let (waves, true) = retract(
             plane,
             &mut trial,
             by,
             towards,
             margin_mm,
             Scope::Whole,
-            &mut pairs,
+            pairs,
         ) {
             angles.copy_from_slice(&trial);
             return Some(waves);
@@ -73,21 +72,9 @@ pub(super) fn retract_retrying(
 /// `angles` (updated), each turning its first arm towards `aim` (degrees,
 /// by robot) on the way where that pays, greedily: each wave moves every
 /// robot that finds a path. With `false` when some robot cannot retract
-/// (the waves up to there, `angles` where they leave the robots).
+/// (the waves up to there, `angles` where they leave the robots). Its
+/// pair searches are remembered in `pairs`.
 pub(super) fn retract(
-    plane: &FocalPlane,
-    angles: &mut [JointAngles],
-    cluster: &[usize],
-    aim: &[f64],
-    margin_mm: f64,
-    scope: Scope,
-) -> (Vec<Wave>, bool) {
-    let mut pairs = PairMemo::default();
-    retract_with(plane, angles, cluster, aim, margin_mm, scope, &mut pairs)
-}
-
-/// [`retract`], its pair searches remembered in `pairs`.
-fn retract_with(
     plane: &FocalPlane,
     angles: &mut [JointAngles],
     cluster: &[usize],
@@ -302,11 +289,14 @@ fn barring_pair(
 
 /// Pair searches ([`pair::retract_pair`]) already made, by what they read:
 /// a search of up to 200,000 states that fails at a dead end is asked
-/// again by every order [`retract_retrying`] tries. `csa plan --layout
+/// again by every order [`retract_retrying`] tries, and by every attempt
+/// of the fallback that meets the same dead end. `csa plan --layout
 /// hex:500 --seed 360 --revisions 0` (two robots left short) made 50 pair
 /// searches, 10 of them different, 84 s of its 195 s; remembered within
-/// each retry of orders, 165 s (the same plan).
-type PairMemo = std::collections::HashMap<Vec<u64>, Option<Vec<Wave>>>;
+/// each retry of orders, 165 s (the same plan). Bench seed 194 (`csa plan
+/// --seed 194 --revisions 0`) asked the same failing search 14 times
+/// across attempts; one memo for all of them (`super::resolve`'s).
+pub(super) type PairMemo = std::collections::HashMap<Vec<u64>, Option<Vec<Wave>>>;
 
 /// Puts each robot that moves in `wave` at the end of its path.
 pub(super) fn advance(angles: &mut [JointAngles], wave: &Wave) {
@@ -610,7 +600,15 @@ mod tests {
         let retraction = |angles: &[JointAngles], cluster: &[usize]| {
             let mut angles = angles.to_vec();
             let aim: Vec<f64> = angles.iter().map(|x| x.alpha).collect();
-            let (waves, done) = retract(&plane, &mut angles, cluster, &aim, margin, Scope::Whole);
+            let (waves, done) = retract(
+                &plane,
+                &mut angles,
+                cluster,
+                &aim,
+                margin,
+                Scope::Whole,
+                &mut PairMemo::default(),
+            );
             (waves, done)
         };
         let mut found = 0;
