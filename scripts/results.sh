@@ -5,7 +5,7 @@
 # Scenarios per case (environment): BENCH19_TRIALS (1000),
 # POPULATIONS_TRIALS (1000, condition only), COORDINATION_TRIALS (100),
 # DISTRIBUTIONS_TRIALS (100), HEX500_TRIALS (1000: the bench suite on a
-# 500-robot plane, seconds per plan), HEX1000_TRIALS (10), HEX3000_TRIALS
+# 500-robot plane, seconds per plan), HEX1000_TRIALS (100), HEX3000_TRIALS
 # (5) and HEX5000_TRIALS (20: a minute or two per plan), FIELD19_TRIALS and FIELD500_TRIALS
 # (1000 each: the field alone, no fallback, for the confusion matrix of
 # the completeness condition), POPULATIONS_ENVELOPE5_TRIALS and
@@ -40,7 +40,7 @@ run bench19-envelope5 bench19 "${BENCH19_ENVELOPE5_TRIALS:-1000}" --mode conditi
 run coordination coordination "${COORDINATION_TRIALS:-100}"
 run distributions distributions "${DISTRIBUTIONS_TRIALS:-100}"
 run hex500 bench19 "${HEX500_TRIALS:-1000}" --layout hex:500
-run hex1000 bench19 "${HEX1000_TRIALS:-10}" --layout hex:1000
+run hex1000 bench19 "${HEX1000_TRIALS:-100}" --layout hex:1000
 run hex3000 bench19 "${HEX3000_TRIALS:-5}" --layout hex:3000
 run hex5000 bench19 "${HEX5000_TRIALS:-20}" --layout hex:5000
 run field19 bench19 "${FIELD19_TRIALS:-1000}" --mode field
@@ -59,8 +59,10 @@ merge` reads them). Planning times are wall clock with every core busy
 with other scenarios; `csa bench` (one thread) measures speed.
 
 Scenarios: the previous observation's targets as start, uniform (or
-bivariate normal) targets, optimal assignment, the paper-bench geometry
-(22.4 mm pitch, 7.4 + 15 mm arms, 2 mm collision buffer), default
+bivariate normal) targets, optimal assignment, adjacent fibres kept the
+field's D = 7 mm apart in the draws and the assignment (5 mm where a
+section's title says so, the default before 2026-12-17), the paper-bench
+geometry (22.4 mm pitch, 7.4 + 15 mm arms, 2 mm collision buffer), default
 `CapfParams`. How the condition and the fallback work: `docs/algorithm.md`.
 HEAD
   for suite in bench19 field19 field500 populations populations-envelope5 bench19-envelope5 coordination distributions hex500 hex1000 hex3000 hex5000; do
