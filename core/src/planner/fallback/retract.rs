@@ -1,7 +1,8 @@
 //! Retraction: the waves that bring a cluster's robots to beta 180
 //! degrees, each robot along a searched path around the ones standing
 //! still; where a robot cannot go, a folded neighbour makes way, or two
-//! arms barring each other retract together ([`super::pair`]).
+//! arms barring each other retract together ([`super::pair`]), a third arm
+//! in the way of one of them stepping aside first.
 
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -233,7 +234,10 @@ pub(super) fn retract(
                 if part.is_empty() {
                     // Two arms each in the other's way: a search over
                     // both at once.
-                    let Some(pair) = barring_pair(plane, angles, &todo, margin_mm, pairs) else {
+                    let pair = barring_pair(plane, angles, &todo, margin_mm, pairs).or_else(|| {
+                        aside_for_pair(plane, angles, &todo, &in_cluster, margin_mm, pairs)
+                    });
+                    let Some(pair) = pair else {
                         return (waves, false);
                     };
                     for wave in pair {
@@ -262,29 +266,135 @@ fn barring_pair(
     margin_mm: f64,
     pairs: &mut PairMemo,
 ) -> Option<Vec<Wave>> {
-    let bars =
-        |i: usize, j: usize| reachable_without(plane, i, angles, Goal::Retracted, margin_mm, j);
     todo.iter().find_map(|&i| {
         plane
             .neighbours(i)
             .iter()
-            .filter(|&&j| j > i && todo.contains(&j) && bars(i, j) && bars(j, i))
-            .find_map(|&j| {
-                // The pair search reads the two robots' angles and their
-                // neighbours' (and the margin): nothing else.
-                let key: Vec<u64> = [i, j]
-                    .iter()
-                    .chain(plane.neighbours(i))
-                    .chain(plane.neighbours(j))
-                    .flat_map(|&k| [angles[k].alpha.to_bits(), angles[k].beta.to_bits()])
-                    .chain([i as u64, j as u64, margin_mm.to_bits()])
-                    .collect();
-                pairs
-                    .entry(key)
-                    .or_insert_with(|| pair::retract_pair(plane, angles, i, j, margin_mm))
-                    .clone()
+            .filter(|&&j| {
+                j > i && todo.contains(&j) && bar_each_other(plane, angles, i, j, margin_mm, &[])
             })
+            .find_map(|&j| pair_search(plane, angles, i, j, margin_mm, pairs))
     })
+}
+
+/// Whether robots `i` and `j` could each retract were the other (and
+/// `absent`) not there.
+fn bar_each_other(
+    plane: &FocalPlane,
+    angles: &[JointAngles],
+    i: usize,
+    j: usize,
+    margin_mm: f64,
+    absent: &[usize],
+) -> bool {
+    let without = |r: usize, other: usize| {
+        let gone: Vec<usize> = absent.iter().copied().chain([other]).collect();
+        reachable_without(plane, r, angles, Goal::Retracted, margin_mm, &gone)
+    };
+    without(i, j) && without(j, i)
+}
+
+/// [`pair::retract_pair`] of robots `i` and `j` from `angles`, remembered
+/// in `pairs`.
+fn pair_search(
+    plane: &FocalPlane,
+    angles: &[JointAngles],
+    i: usize,
+    j: usize,
+    margin_mm: f64,
+    pairs: &mut PairMemo,
+) -> Option<Vec<Wave>> {
+    // The pair search reads the two robots' angles and their neighbours'
+    // (and the margin): nothing else.
+    let key: Vec<u64> = [i, j]
+        .iter()
+        .chain(plane.neighbours(i))
+        .chain(plane.neighbours(j))
+        .flat_map(|&k| [angles[k].alpha.to_bits(), angles[k].beta.to_bits()])
+        .chain([i as u64, j as u64, margin_mm.to_bits()])
+        .collect();
+    pairs
+        .entry(key)
+        .or_insert_with(|| pair::retract_pair(plane, angles, i, j, margin_mm))
+        .clone()
+}
+
+/// The most pair searches [`aside_for_pair`] makes for one dead end: one
+/// that fails fills its 200,000 states (a few seconds).
+const ASIDE_PAIR_SEARCHES: usize = 4;
+
+/// Two arms barring each other with a third in the way of one of them
+/// (`csa plan --layout hex:500 --seed 781`, the start: robot 421 fully
+/// extended, its fibre 1.7 mm from robot 420's base, and robot 353's
+/// nearly folded arm across its fold as well; neither 420 nor 353 gone
+/// alone lets it retract, so neither [`make_way`] nor [`barring_pair`]
+/// applies). The third robot k, of the cluster, steps aside to one of
+/// [`make_way`]'s wide poses where that leaves the two barring only each
+/// other, then the two retract together: k's move, then the pair's waves.
+/// It retracts again in a later wave. Tried only where nothing else moves,
+/// so no other plan changes.
+fn aside_for_pair(
+    plane: &FocalPlane,
+    angles: &[JointAngles],
+    todo: &[usize],
+    cluster: &[bool],
+    margin_mm: f64,
+    pairs: &mut PairMemo,
+) -> Option<Vec<Wave>> {
+    let offsets = aside_offsets(true);
+    let mut budget = MAKE_WAY_SEARCHES;
+    let mut pair_budget = ASIDE_PAIR_SEARCHES;
+    let mut trial = angles.to_vec();
+    for &i in todo {
+        for &j in plane.neighbours(i) {
+            if j < i || !todo.contains(&j) {
+                continue;
+            }
+            let thirds = plane.neighbours(i).iter().chain(plane.neighbours(j));
+            for &k in thirds {
+                if k == i || k == j || !cluster[k] {
+                    continue;
+                }
+                // Sound, as in `barring_pair`: if the two could not retract
+                // with k gone as well, no pose of k helps.
+                if !bar_each_other(plane, angles, i, j, margin_mm, &[k]) {
+                    continue;
+                }
+                let here = angles[k];
+                for &(da, db) in &offsets {
+                    let goal = JointAngles::new(here.alpha + da, here.beta + db);
+                    if !aside_pose_clear(plane, angles, k, goal, margin_mm) {
+                        continue;
+                    }
+                    if budget == 0 {
+                        return None;
+                    }
+                    budget -= 1;
+                    trial[k] = goal;
+                    let frees = bar_each_other(plane, &trial, i, j, margin_mm, &[]);
+                    let found = frees
+                        .then(|| search(plane, k, angles, Goal::Exact(goal), margin_mm))
+                        .flatten()
+                        .and_then(|path| {
+                            if pair_budget == 0 {
+                                return None;
+                            }
+                            pair_budget -= 1;
+                            let waves = pair_search(plane, &trial, i, j, margin_mm, pairs)?;
+                            Some(std::iter::once(vec![(k, path)]).chain(waves).collect())
+                        });
+                    trial[k] = here;
+                    if found.is_some() {
+                        return found;
+                    }
+                    if frees && pair_budget == 0 {
+                        return None;
+                    }
+                }
+            }
+        }
+    }
+    None
 }
 
 /// Pair searches ([`pair::retract_pair`]) already made, by what they read:
@@ -410,16 +520,7 @@ fn make_way(
     let g = &plane.geometry;
     let reach = fold_disc_mm(plane) + margin_mm + g.collision_end_mm;
     // Candidate moves (degrees), nearest first.
-    let mut offsets: Vec<(f64, f64)> = Vec::new();
-    let (na, nb, step) = if wide { (12, 12, 15.0) } else { (6, 3, 20.0) };
-    for da in (-na..=na).map(|k| f64::from(k) * step) {
-        for db in (-nb..=nb).map(|k| f64::from(k) * step) {
-            if da != 0.0 || db != 0.0 {
-                offsets.push((da, db));
-            }
-        }
-    }
-    offsets.sort_by(|x, y| (x.0.abs() + x.1.abs()).total_cmp(&(y.0.abs() + y.1.abs())));
+    let offsets = aside_offsets(wide);
     let mut budget = MAKE_WAY_SEARCHES;
     let mut trial = angles.to_vec();
     for &i in stuck {
@@ -429,7 +530,7 @@ fn make_way(
                 || near.0[j]
                 || (wide && angles[j].beta == 180.0)
                 || point_segment_distance(plane.robots[j].base, arm) > reach
-                || !reachable_without(plane, i, angles, Goal::Retracted, margin_mm, j)
+                || !reachable_without(plane, i, angles, Goal::Retracted, margin_mm, &[j])
             {
                 continue;
             }
@@ -441,15 +542,7 @@ fn make_way(
                 // a retraction from the targets, 0.12 mm from a folded
                 // stick). It retracts again in a later wave.
                 let goal = JointAngles::new(here.alpha + da, here.beta + db);
-                if !(g.alpha_range.contains(goal.alpha) && g.beta_range.contains(goal.beta)) {
-                    continue;
-                }
-                let c = plane.capsule(j, goal);
-                if plane
-                    .neighbours(j)
-                    .iter()
-                    .any(|&k| c.clearance(&plane.capsule(k, angles[k])) < margin_mm)
-                {
+                if !aside_pose_clear(plane, angles, j, goal, margin_mm) {
                     continue;
                 }
                 if budget == 0 {
@@ -469,6 +562,42 @@ fn make_way(
         }
     }
     None
+}
+
+/// The moves a neighbour making way tries (degrees, alpha and beta),
+/// nearest first: nearby poses, or (`wide`) farther ones.
+fn aside_offsets(wide: bool) -> Vec<(f64, f64)> {
+    let mut offsets: Vec<(f64, f64)> = Vec::new();
+    let (na, nb, step) = if wide { (12, 12, 15.0) } else { (6, 3, 20.0) };
+    for da in (-na..=na).map(|k| f64::from(k) * step) {
+        for db in (-nb..=nb).map(|k| f64::from(k) * step) {
+            if da != 0.0 || db != 0.0 {
+                offsets.push((da, db));
+            }
+        }
+    }
+    offsets.sort_by(|x, y| (x.0.abs() + x.1.abs()).total_cmp(&(y.0.abs() + y.1.abs())));
+    offsets
+}
+
+/// Whether robot `j` at `goal` is within its joint ranges and keeps
+/// `margin_mm` (mm) from its neighbours as they stand.
+fn aside_pose_clear(
+    plane: &FocalPlane,
+    angles: &[JointAngles],
+    j: usize,
+    goal: JointAngles,
+    margin_mm: f64,
+) -> bool {
+    let g = &plane.geometry;
+    if !(g.alpha_range.contains(goal.alpha) && g.beta_range.contains(goal.beta)) {
+        return false;
+    }
+    let c = plane.capsule(j, goal);
+    plane
+        .neighbours(j)
+        .iter()
+        .all(|&k| c.clearance(&plane.capsule(k, angles[k])) >= margin_mm)
 }
 
 /// The robots within two neighbours of those chosen for a wave's dead
@@ -677,5 +806,43 @@ mod tests {
         // from its target, alpha 220 to 62 against an aim of 356).
         let d = detour_deg(&plane, &[a(219.7, 9.6), a(62.0, 180.0)], 355.7);
         assert!((d - 293.7).abs() < 0.1, "{d}");
+    }
+
+    /// The start of `hex:500` seed 781: robot 421 fully extended, its
+    /// fibre 1.7 mm from robot 420's base, and robot 353's nearly folded
+    /// arm across its fold too. Neither 420 nor 353 gone alone lets 421
+    /// retract, so no single neighbour making way and no pair search
+    /// frees it (the plan left 420 and 421 short); 353 stepping aside,
+    /// then 420 and 421 retracting together, does, and the waves verify.
+    #[test]
+    fn a_third_arm_steps_aside_for_a_barring_pair() {
+        let layout = crate::layout::Layout::named("hex:500").unwrap().unwrap();
+        let plane = FocalPlane::new(&layout, crate::robot::RobotGeometry::paper_bench());
+        let spec = crate::scenario::ScenarioSpec::uniform(&plane, 781);
+        let start = crate::scenario::Scenario::generate(&plane, &spec)
+            .unwrap()
+            .start
+            .angles;
+        let [a, b, c] = [420, 421, 353].map(|id| plane.index_of(id).unwrap());
+        let margin = 0.1;
+        let retracts = |absent: &[usize]| {
+            reachable_without(&plane, b, &start, Goal::Retracted, margin, absent)
+        };
+        assert!(!retracts(&[a]) && !retracts(&[c]));
+        assert!(retracts(&[a, c]));
+        let mut pairs = PairMemo::default();
+        assert!(barring_pair(&plane, &start, &[a, b], margin, &mut pairs).is_none());
+        let mut cluster = vec![false; plane.len()];
+        cluster[c] = true;
+        let waves = aside_for_pair(&plane, &start, &[a, b], &cluster, margin, &mut pairs).unwrap();
+        assert_eq!(waves[0].len(), 1);
+        assert_eq!(waves[0][0].0, c);
+        let mut angles = start.clone();
+        for wave in &waves {
+            advance(&mut angles, wave);
+        }
+        assert!(angles[a].beta == 180.0 && angles[b].beta == 180.0);
+        let (_, report) = super::super::tests::run_and_verify(&plane, &start, &waves);
+        assert!(report.ok, "{:?}", report.violations);
     }
 }

@@ -86,21 +86,22 @@ pub(super) fn search(
     goal: Goal,
     margin_mm: f64,
 ) -> Option<Vec<JointAngles>> {
-    search_from(plane, i, angles, goal, margin_mm, None)
+    search_from(plane, i, angles, goal, margin_mm, &[])
 }
 
-/// Whether robot `i` could reach `goal` if its neighbour `absent` were not
-/// there at all. Taking an arm away only frees space, so `false` means no
-/// pose of `absent` lets `i` through: one search instead of one per pose.
+/// Whether robot `i` could reach `goal` if its neighbours `absent` were
+/// not there at all. Taking an arm away only frees space, so `false` means
+/// no poses of `absent` let `i` through: one search instead of one per
+/// pose.
 pub(super) fn reachable_without(
     plane: &FocalPlane,
     i: usize,
     angles: &[JointAngles],
     goal: Goal,
     margin_mm: f64,
-    absent: usize,
+    absent: &[usize],
 ) -> bool {
-    search_from(plane, i, angles, goal, margin_mm, Some(absent)).is_some()
+    search_from(plane, i, angles, goal, margin_mm, absent).is_some()
 }
 
 /// A* on robot `i`'s joint grid (anchored at its current angles) to `goal`,
@@ -114,7 +115,7 @@ fn search_from(
     angles: &[JointAngles],
     goal: Goal,
     margin_mm: f64,
-    absent: Option<usize>,
+    absent: &[usize],
 ) -> Option<Vec<JointAngles>> {
     let g = &plane.geometry;
     let from = angles[i];
@@ -139,7 +140,7 @@ fn search_from(
     let others: Vec<_> = plane
         .neighbours(i)
         .iter()
-        .filter(|&&k| Some(k) != absent)
+        .filter(|k| !absent.contains(k))
         .map(|&k| {
             let c = plane.capsule(k, angles[k]);
             let (mid, half) = bounds(c.segment);
@@ -605,9 +606,9 @@ mod tests {
                     (&world, Goal::Exact(targets[i])),
                     (&targets, Goal::Retracted),
                 ] {
-                    let with = search_from(&plane, i, angles, goal, margin, None);
+                    let with = search_from(&plane, i, angles, goal, margin, &[]);
                     COARSE.set(false);
-                    let without = search_from(&plane, i, angles, goal, margin, None);
+                    let without = search_from(&plane, i, angles, goal, margin, &[]);
                     COARSE.set(true);
                     assert_eq!(with, without, "seed {seed} robot {i}");
                     searches += 1;
@@ -646,7 +647,7 @@ mod tests {
             (Goal::FoldTowards(60.0), 60.0),
             (Goal::FoldTowards(300.0), 100.0 + turned),
         ] {
-            let cells = search_from(&plane, 0, &angles, goal, 0.1, None).unwrap();
+            let cells = search_from(&plane, 0, &angles, goal, 0.1, &[]).unwrap();
             let end = cells.last().unwrap();
             assert_eq!(end.beta, 180.0);
             assert!(
@@ -674,8 +675,8 @@ mod tests {
             let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
             let targets = a.final_configuration().angles;
             for i in 0..plane.len() {
-                let full = search_from(&plane, i, &targets, Goal::Retracted, margin, None);
-                let part = search_from(&plane, i, &targets, Goal::Partly, margin, None);
+                let full = search_from(&plane, i, &targets, Goal::Retracted, margin, &[]);
+                let part = search_from(&plane, i, &targets, Goal::Partly, margin, &[]);
                 match (full, part) {
                     (Some(full), part) => assert_eq!(Some(full), part, "seed {seed} robot {i}"),
                     (None, Some(cells)) => {
@@ -714,7 +715,8 @@ mod tests {
             for i in 0..plane.len() {
                 let path = search(&plane, i, &angles, Goal::Retracted, margin);
                 for &j in plane.neighbours(i) {
-                    let without = reachable_without(&plane, i, &angles, Goal::Retracted, margin, j);
+                    let without =
+                        reachable_without(&plane, i, &angles, Goal::Retracted, margin, &[j]);
                     assert!(
                         path.is_none() || without,
                         "seed {seed} robot {i} without {j}"
