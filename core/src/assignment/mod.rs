@@ -57,7 +57,7 @@ use crate::targets::Target;
 pub use self::repair::{Conflict, GivenUp};
 
 /// Default smallest distance between adjacent assigned fibres (mm): the
-/// field's envelope `D` (`CapfParams::envelope_mm`, 7 mm). Adjacent targets
+/// field's envelope `D` (`CapfParams::envelope_mm`, 7 mm by default). Adjacent targets
 /// closer than `D` feel each other's repulsion at their targets, so the
 /// completeness condition fails for their neighbourhood by construction
 /// (the field's fade near the target still lets them arrive). Keeping them
@@ -65,7 +65,7 @@ pub use self::repair::{Conflict, GivenUp};
 /// robots, and makes the condition hold with no modification round in 988
 /// of 1000 bench scenarios against 348 at 5 mm (`docs/algorithm.md`, the
 /// completeness condition). The default was 5 mm until 2026-12-17.
-pub const DEFAULT_ENVELOPE_MM: f64 = 7.0;
+pub const DEFAULT_ENVELOPE_MM: f64 = crate::planner::DEFAULT_FIELD_ENVELOPE_MM;
 
 /// The default most matching-and-repair rounds of an assignment.
 pub const DEFAULT_MAX_ROUNDS: usize = 4;

@@ -39,6 +39,11 @@ use crate::robot::JointAngles;
 use crate::trajectory::{JointPath, RobotTrajectory, Trajectory};
 use crate::verify::{VerifyOptions, VerifyReport, verify};
 
+/// The field's default collision-avoidance envelope D between second-arm
+/// segments (mm); the assignment's default fibre spacing
+/// ([`crate::assignment::DEFAULT_ENVELOPE_MM`]) follows it.
+pub const DEFAULT_FIELD_ENVELOPE_MM: f64 = 7.0;
+
 /// The CAPF's parameters (the paper's lambda_1..3, D and d, its Table 1
 /// steps), with the integration's own.
 // Defaults for missing keys, so a parameter file names only what it
@@ -104,7 +109,7 @@ impl Default for CapfParams {
             l1: 1.0,
             l2: 3.0,
             l3: 0.1,
-            envelope_mm: 7.0,
+            envelope_mm: DEFAULT_FIELD_ENVELOPE_MM,
             safety_mm: 4.0,
             gain: 4.0,
             time_step_s: 0.25,
