@@ -27,6 +27,8 @@
 //! between, and nothing else in reach moves); the whole plan is verified
 //! independently anyway.
 
+use std::collections::HashMap;
+
 use crate::focal_plane::FocalPlane;
 use crate::robot::JointAngles;
 use crate::trajectory::RobotTrajectory;
@@ -87,27 +89,10 @@ pub(crate) fn resolve(
     tolerance_deg: f64,
 ) -> Report {
     let n = plane.len();
-    let pending: Vec<usize> = (0..n)
-        .filter(|&i| {
-            plane.robots[i].enabled
-                && ((angles[i].alpha - targets[i].alpha).abs() >= tolerance_deg
-                    || (angles[i].beta - targets[i].beta).abs() >= tolerance_deg)
-        })
-        .collect();
     let mut report = Report {
         end_s: t0,
         ..Report::default()
     };
-    if pending.is_empty() {
-        return report;
-    }
-    // Clusters: the stuck robots and every robot that can touch them, split
-    // into groups that cannot touch each other; each is attempted on its
-    // own, grown by one more ring if it fails.
-    let mut stuck = vec![false; n];
-    for &i in &pending {
-        stuck[i] = true;
-    }
     // Every robot's fallback moves so far: their sweeps and when they end
     // (s). A move starts once the robot's own previous move and every
     // earlier-wave move of a neighbour whose sweep it meets have ended; a
@@ -136,64 +121,132 @@ pub(crate) fn resolve(
             }
         }
     };
-    for seeds in groups(plane, &ring(plane, &stuck)) {
-        let enabled: Vec<usize> = seeds
-            .iter()
-            .copied()
-            .filter(|&i| plane.robots[i].enabled)
+    // A cluster too large to attempt whole gets a partial attempt, which
+    // leaves the robots it could not bring through where they stand, among
+    // neighbours now at their targets: from there their clusters are small
+    // enough for a whole attempt (with its make-way, pair and growth
+    // moves). So the stuck robots are taken again while a pass moves
+    // anyone. With one pass, such a plan from the start configuration left
+    // robots short and the one from where the field stopped was kept, the
+    // field's 40 s and all (`docs/algorithm.md`).
+    let mut barren = Barren::new();
+    for _ in 0..PASSES {
+        let pending: Vec<usize> = (0..n)
+            .filter(|&i| plane.robots[i].enabled && !at_target(i, angles))
             .collect();
-        let mut found = find_attempt(plane, angles, targets, &seeds, margin_mm, &mut pairs);
-        // No fold-and-deploy from here: send whoever can go straight to
-        // its target, then try again from the new configuration. Not for a
-        // cluster too large to attempt whole: the partial attempt that
-        // follows folds those robots again (`csa plan --layout hex:5000
-        // --seed 0`: 61.8 s of coordination and 5000 of 5000 robots without
-        // the straight waves, 79.3 s and 4998 with them).
-        if found.is_none() && enabled.len() <= MAX_CLUSTER {
-            let direct = straight_waves(plane, angles, targets, &enabled, margin_mm);
-            if !direct.is_empty() {
-                apply(&direct, paths, angles, &mut history, arrival_s, &mut report);
-                found = find_attempt(plane, angles, targets, &seeds, margin_mm, &mut pairs);
+        if pending.is_empty() {
+            break;
+        }
+        // Clusters: the stuck robots and every robot that can touch them,
+        // split into groups that cannot touch each other; each is
+        // attempted on its own, grown by one more ring if it fails.
+        let mut stuck = vec![false; n];
+        for &i in &pending {
+            stuck[i] = true;
+        }
+        let waves_before = report.waves;
+        report.unresolved.clear();
+        for seeds in groups(plane, &ring(plane, &stuck)) {
+            // What came to nothing before comes to nothing again.
+            let reads = reads_of(plane, angles, &seeds);
+            if let Some(why) = barren
+                .get(&seeds)
+                .and_then(|(r, why)| (*r == reads).then_some(why))
+            {
+                report.unresolved.extend(why.iter().cloned());
+                continue;
             }
-        }
-        if let Some((_, waves)) = found {
-            apply(&waves, paths, angles, &mut history, arrival_s, &mut report);
-            continue;
-        }
-        // No attempt brings the whole cluster in (or it is too large to
-        // try): bring in whom a partial one can, if that is more.
-        let mut partial = attempt_partly(plane, angles, targets, &enabled, margin_mm, &mut pairs);
-        let mut after = angles.to_vec();
-        for wave in &partial.waves {
-            advance(&mut after, wave);
-        }
-        let arrived = |a: &[JointAngles]| enabled.iter().filter(|&&i| at_target(i, a)).count();
-        if arrived(&after) > arrived(angles) {
-            apply(
-                &partial.waves,
-                paths,
-                angles,
-                &mut history,
-                arrival_s,
-                &mut report,
-            );
-        } else {
-            // Its reasons are of a configuration not taken.
-            partial.left_out.clear();
-        }
-        for &i in &seeds {
-            if plane.robots[i].enabled && !at_target(i, angles) {
-                let reason = match partial.left_out.iter().position(|(j, _)| *j == i) {
-                    Some(k) => partial.left_out.swap_remove(k).1,
-                    None => "deadlocked, and no collision-free way to its target was found \
-                             with the robots around it folded and redeployed"
-                        .to_string(),
-                };
-                report.unresolved.push((i, reason));
+            let enabled: Vec<usize> = seeds
+                .iter()
+                .copied()
+                .filter(|&i| plane.robots[i].enabled)
+                .collect();
+            let mut found = find_attempt(plane, angles, targets, &seeds, margin_mm, &mut pairs);
+            // No fold-and-deploy from here: send whoever can go straight to
+            // its target, then try again from the new configuration. Not for a
+            // cluster too large to attempt whole: the partial attempt that
+            // follows folds those robots again (`csa plan --layout hex:5000
+            // --seed 0`: 61.8 s of coordination and 5000 of 5000 robots without
+            // the straight waves, 79.3 s and 4998 with them).
+            if found.is_none() && enabled.len() <= MAX_CLUSTER {
+                let direct = straight_waves(plane, angles, targets, &enabled, margin_mm);
+                if !direct.is_empty() {
+                    apply(&direct, paths, angles, &mut history, arrival_s, &mut report);
+                    found = find_attempt(plane, angles, targets, &seeds, margin_mm, &mut pairs);
+                }
             }
+            if let Some((_, waves)) = found {
+                apply(&waves, paths, angles, &mut history, arrival_s, &mut report);
+                continue;
+            }
+            // No attempt brings the whole cluster in (or it is too large to
+            // try): bring in whom a partial one can, if that is more.
+            let mut partial =
+                attempt_partly(plane, angles, targets, &enabled, margin_mm, &mut pairs);
+            let mut after = angles.to_vec();
+            for wave in &partial.waves {
+                advance(&mut after, wave);
+            }
+            let arrived = |a: &[JointAngles]| enabled.iter().filter(|&&i| at_target(i, a)).count();
+            if arrived(&after) > arrived(angles) {
+                apply(
+                    &partial.waves,
+                    paths,
+                    angles,
+                    &mut history,
+                    arrival_s,
+                    &mut report,
+                );
+            } else {
+                // Its reasons are of a configuration not taken.
+                partial.left_out.clear();
+            }
+            let mut why = Vec::new();
+            for &i in &seeds {
+                if plane.robots[i].enabled && !at_target(i, angles) {
+                    let reason = match partial.left_out.iter().position(|(j, _)| *j == i) {
+                        Some(k) => partial.left_out.swap_remove(k).1,
+                        None => "deadlocked, and no collision-free way to its target was found \
+                                 with the robots around it folded and redeployed"
+                            .to_string(),
+                    };
+                    why.push((i, reason));
+                }
+            }
+            if reads_of(plane, angles, &seeds) == reads {
+                barren.insert(seeds, (reads, why.clone()));
+            }
+            report.unresolved.extend(why);
+        }
+        if report.unresolved.is_empty() || report.waves == waves_before {
+            break;
         }
     }
     report
+}
+
+/// Groups of [`resolve`] whose pass moved nobody, by their robots: what
+/// their attempts read ([`reads_of`]) and why each robot stays.
+type Barren = HashMap<Vec<usize>, (Vec<u64>, Vec<(usize, String)>)>;
+
+/// The most passes of [`resolve`] over what is still short.
+const PASSES: usize = 3;
+
+/// The angles an attempt on the group `seeds` reads (their bits): of the
+/// robots of the cluster grown by [`CLUSTER_GROWTH`] and of every robot
+/// that can touch one of those, which stand still around its moves.
+fn reads_of(plane: &FocalPlane, angles: &[JointAngles], seeds: &[usize]) -> Vec<u64> {
+    let mut reach = vec![false; plane.len()];
+    for &i in seeds {
+        reach[i] = true;
+    }
+    for _ in 0..=CLUSTER_GROWTH {
+        reach = ring(plane, &reach);
+    }
+    (0..plane.len())
+        .filter(|&i| reach[i])
+        .flat_map(|i| [angles[i].alpha.to_bits(), angles[i].beta.to_bits()])
+        .collect()
 }
 
 /// The cluster grown from `seeds` (one ring at most) whose fold-and-deploy
