@@ -88,6 +88,44 @@ pub(crate) fn resolve(
     margin_mm: f64,
     tolerance_deg: f64,
 ) -> Report {
+    let limits = Limits {
+        max_cluster: MAX_CLUSTER,
+        passes: PASSES,
+    };
+    resolve_within(
+        plane,
+        angles,
+        targets,
+        paths,
+        arrival_s,
+        t0,
+        margin_mm,
+        tolerance_deg,
+        limits,
+    )
+}
+
+/// How far [`resolve`] goes: the largest cluster it attempts whole and
+/// the most passes it makes over what is still short.
+#[derive(Clone, Copy, Debug)]
+struct Limits {
+    max_cluster: usize,
+    passes: usize,
+}
+
+/// [`resolve`] within `limits`.
+#[allow(clippy::too_many_arguments)]
+fn resolve_within(
+    plane: &FocalPlane,
+    angles: &mut [JointAngles],
+    targets: &[JointAngles],
+    paths: &mut [RobotTrajectory],
+    arrival_s: &mut [Option<f64>],
+    t0: f64,
+    margin_mm: f64,
+    tolerance_deg: f64,
+    limits: Limits,
+) -> Report {
     let n = plane.len();
     let mut report = Report {
         end_s: t0,
@@ -130,7 +168,7 @@ pub(crate) fn resolve(
     // robots short and the one from where the field stopped was kept, the
     // field's 40 s and all (`docs/algorithm.md`).
     let mut barren = Barren::new();
-    for _ in 0..PASSES {
+    for _ in 0..limits.passes {
         let pending: Vec<usize> = (0..n)
             .filter(|&i| plane.robots[i].enabled && !at_target(i, angles))
             .collect();
@@ -161,18 +199,34 @@ pub(crate) fn resolve(
                 .copied()
                 .filter(|&i| plane.robots[i].enabled)
                 .collect();
-            let mut found = find_attempt(plane, angles, targets, &seeds, margin_mm, &mut pairs);
+            let mut found = find_attempt(
+                plane,
+                angles,
+                targets,
+                &seeds,
+                limits.max_cluster,
+                margin_mm,
+                &mut pairs,
+            );
             // No fold-and-deploy from here: send whoever can go straight to
             // its target, then try again from the new configuration. Not for a
             // cluster too large to attempt whole: the partial attempt that
             // follows folds those robots again (`csa plan --layout hex:5000
             // --seed 0`: 61.8 s of coordination and 5000 of 5000 robots without
             // the straight waves, 79.3 s and 4998 with them).
-            if found.is_none() && enabled.len() <= MAX_CLUSTER {
+            if found.is_none() && enabled.len() <= limits.max_cluster {
                 let direct = straight_waves(plane, angles, targets, &enabled, margin_mm);
                 if !direct.is_empty() {
                     apply(&direct, paths, angles, &mut history, arrival_s, &mut report);
-                    found = find_attempt(plane, angles, targets, &seeds, margin_mm, &mut pairs);
+                    found = find_attempt(
+                        plane,
+                        angles,
+                        targets,
+                        &seeds,
+                        limits.max_cluster,
+                        margin_mm,
+                        &mut pairs,
+                    );
                 }
             }
             if let Some((_, waves)) = found {
@@ -249,13 +303,14 @@ fn reads_of(plane: &FocalPlane, angles: &[JointAngles], seeds: &[usize]) -> Vec<
         .collect()
 }
 
-/// The cluster grown from `seeds` (one ring at most) whose fold-and-deploy
-/// attempt succeeds, with its waves.
+/// The cluster grown from `seeds` (one ring at most, of `max_cluster`
+/// robots at most) whose fold-and-deploy attempt succeeds, with its waves.
 fn find_attempt(
     plane: &FocalPlane,
     angles: &[JointAngles],
     targets: &[JointAngles],
     seeds: &[usize],
+    max_cluster: usize,
     margin_mm: f64,
     pairs: &mut PairMemo,
 ) -> Option<(Vec<usize>, Vec<Wave>)> {
@@ -273,7 +328,7 @@ fn find_attempt(
         // ring that adds nobody (the cluster is the whole plane, or all it
         // could touch) would fail again the same way, 20 s of searches on
         // `csa plan --layout hex:500 --seed 220`.
-        if cluster.len() > MAX_CLUSTER || tried.as_ref() == Some(&cluster) {
+        if cluster.len() > max_cluster || tried.as_ref() == Some(&cluster) {
             return None;
         }
         if let Some(waves) = attempt(plane, angles, targets, &cluster, margin_mm, pairs) {
@@ -771,6 +826,82 @@ pub(super) mod tests {
             assert!(report.ok, "seed {seed}: {:?}", report.violations);
         }
         assert!(cases > 0 && arrived > 0, "{cases} cases, {arrived} arrived");
+    }
+
+    /// Where the first pass of the fallback on `hex:5000` seed 4 (a
+    /// partial attempt from the start configuration, `csa plan --layout
+    /// hex:5000 --seed 4 --revisions 0`) left robots 3205 and 3404 unable
+    /// to retract from where they stood, and 3405 and 3610 with targets
+    /// too near them, among neighbours at their targets (`testdata/`:
+    /// every robot within three rings of them, the plane here; an
+    /// attempt reads no farther). From there, where the second pass
+    /// starts, the whole attempts of their small clusters bring all four
+    /// in, and the waves verify.
+    #[test]
+    fn a_later_pass_brings_in_what_a_partial_attempt_left_out() {
+        let full = crate::layout::Layout::named("hex:5000").unwrap().unwrap();
+        let fixture = include_str!("testdata/left_out_hex5000_seed4.csv");
+        let rows: Vec<Vec<f64>> = fixture
+            .lines()
+            .filter(|l| !l.starts_with('#'))
+            .skip(1)
+            .map(|line| line.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect();
+        let layout = crate::layout::Layout {
+            sites: rows.iter().map(|v| full.sites[v[0] as usize]).collect(),
+        };
+        let plane = FocalPlane::new(&layout, crate::robot::RobotGeometry::paper_bench());
+        let angles_of = |k: usize| -> Vec<JointAngles> {
+            rows.iter()
+                .map(|v| JointAngles::new(v[k], v[k + 1]))
+                .collect()
+        };
+        let (mut angles, targets) = (angles_of(1), angles_of(3));
+        // The four, by their index here.
+        let short: Vec<usize> = [3205, 3404, 3405, 3610]
+            .iter()
+            .map(|&r| rows.iter().position(|v| v[0] as usize == r).unwrap())
+            .collect();
+        let tolerance = 0.01;
+        let at_target = |a: &[JointAngles], i: usize| {
+            (a[i].alpha - targets[i].alpha).abs() < tolerance
+                && (a[i].beta - targets[i].beta).abs() < tolerance
+        };
+        for i in 0..plane.len() {
+            assert_eq!(at_target(&angles, i), !short.contains(&i), "robot {i}");
+        }
+        let start = angles.clone();
+        let standing = Configuration {
+            angles: start.clone(),
+        };
+        if let Err(problem) = plane.check_configuration(&standing) {
+            panic!("{problem:?}");
+        }
+        let mut paths: Vec<RobotTrajectory> = (0..plane.len())
+            .map(|r| timing::timed_move(&plane, r, start[r], &[start[r]], 0.0))
+            .collect();
+        let mut arrival = vec![None; plane.len()];
+        let report = resolve(
+            &plane,
+            &mut angles,
+            &targets,
+            &mut paths,
+            &mut arrival,
+            0.0,
+            0.1,
+            tolerance,
+        );
+        assert!(report.unresolved.is_empty(), "{:?}", report.unresolved);
+        for i in short {
+            assert!(at_target(&angles, i), "robot {i} at {:?}", angles[i]);
+        }
+        let verified = verify(
+            &plane,
+            &Configuration { angles: start },
+            &Trajectory { robots: paths },
+            &VerifyOptions::default(),
+        );
+        assert!(verified.ok, "{:?}", verified.violations);
     }
 
     /// Where a retraction of the whole `hex:5000` plane from its targets
