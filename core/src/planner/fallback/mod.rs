@@ -186,14 +186,13 @@ fn resolve_within(
         report.unresolved.clear();
         for seeds in groups(plane, &ring(plane, &stuck)) {
             // What came to nothing before comes to nothing again.
-            let reads = reads_of(plane, angles, &seeds);
-            if let Some(why) = barren
-                .get(&seeds)
-                .and_then(|(r, why)| (*r == reads).then_some(why))
+            if let Some((reads, why)) = barren.get(&seeds)
+                && *reads == reads_of(plane, angles, &seeds)
             {
                 report.unresolved.extend(why.iter().cloned());
                 continue;
             }
+            let group_start = report.waves;
             let enabled: Vec<usize> = seeds
                 .iter()
                 .copied()
@@ -267,7 +266,8 @@ fn resolve_within(
                     why.push((i, reason));
                 }
             }
-            if reads_of(plane, angles, &seeds) == reads {
+            if report.waves == group_start {
+                let reads = reads_of(plane, angles, &seeds);
                 barren.insert(seeds, (reads, why.clone()));
             }
             report.unresolved.extend(why);
