@@ -6,7 +6,7 @@
 # POPULATIONS_TRIALS (1000, condition only), COORDINATION_TRIALS (100),
 # DISTRIBUTIONS_TRIALS (100), HEX500_TRIALS (1000: the bench suite on a
 # 500-robot plane, seconds per plan), HEX1000_TRIALS (100), HEX3000_TRIALS
-# (5) and HEX5000_TRIALS (20: a minute or two per plan), FIELD19_TRIALS and FIELD500_TRIALS
+# (25) and HEX5000_TRIALS (50: a minute or two per plan), FIELD19_TRIALS and FIELD500_TRIALS
 # (1000 each: the field alone, no fallback, for the confusion matrix of
 # the completeness condition), POPULATIONS_ENVELOPE5_TRIALS and
 # BENCH19_ENVELOPE5_TRIALS (1000 each, condition only: adjacent fibres
@@ -41,8 +41,8 @@ run coordination coordination "${COORDINATION_TRIALS:-100}"
 run distributions distributions "${DISTRIBUTIONS_TRIALS:-100}"
 run hex500 bench19 "${HEX500_TRIALS:-1000}" --layout hex:500
 run hex1000 bench19 "${HEX1000_TRIALS:-100}" --layout hex:1000
-run hex3000 bench19 "${HEX3000_TRIALS:-5}" --layout hex:3000
-run hex5000 bench19 "${HEX5000_TRIALS:-20}" --layout hex:5000
+run hex3000 bench19 "${HEX3000_TRIALS:-25}" --layout hex:3000
+run hex5000 bench19 "${HEX5000_TRIALS:-50}" --layout hex:5000
 run field19 bench19 "${FIELD19_TRIALS:-1000}" --mode field
 run field500 bench19 "${FIELD500_TRIALS:-1000}" --mode field --layout hex:500
 

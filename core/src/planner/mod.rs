@@ -596,6 +596,7 @@ fn finish(
         end_s,
         params.hold_margin_mm * 0.2,
         params.arrival_tolerance_deg,
+        fallback::Limits::DEFAULT,
     );
     end_s = end_s.max(report.end_s);
     for (i, o) in outcomes.iter_mut().enumerate() {

@@ -74,48 +74,28 @@ pub(crate) struct Report {
 /// each one's path of grid cells.
 type Wave = Vec<(usize, Vec<JointAngles>)>;
 
-/// Moves the robots not yet at their targets (within `tolerance_deg`) from
-/// `angles`, starting at `t0` (s): appends to `paths`, updates `angles`, and
-/// sets `arrival_s` of each robot it brings to its target.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn resolve(
-    plane: &FocalPlane,
-    angles: &mut [JointAngles],
-    targets: &[JointAngles],
-    paths: &mut [RobotTrajectory],
-    arrival_s: &mut [Option<f64>],
-    t0: f64,
-    margin_mm: f64,
-    tolerance_deg: f64,
-) -> Report {
-    let limits = Limits {
-        max_cluster: MAX_CLUSTER,
-        passes: PASSES,
-    };
-    resolve_within(
-        plane,
-        angles,
-        targets,
-        paths,
-        arrival_s,
-        t0,
-        margin_mm,
-        tolerance_deg,
-        limits,
-    )
-}
-
 /// How far [`resolve`] goes: the largest cluster it attempts whole and
 /// the most passes it makes over what is still short.
 #[derive(Clone, Copy, Debug)]
-struct Limits {
+pub(crate) struct Limits {
     max_cluster: usize,
     passes: usize,
 }
 
-/// [`resolve`] within `limits`.
+impl Limits {
+    /// The planner's.
+    pub(crate) const DEFAULT: Self = Self {
+        max_cluster: MAX_CLUSTER,
+        passes: PASSES,
+    };
+}
+
+/// Moves the robots not yet at their targets (within `tolerance_deg`) from
+/// `angles`, starting at `t0` (s), within `limits`: appends to `paths`,
+/// updates `angles`, and sets `arrival_s` of each robot it brings to its
+/// target.
 #[allow(clippy::too_many_arguments)]
-fn resolve_within(
+pub(crate) fn resolve(
     plane: &FocalPlane,
     angles: &mut [JointAngles],
     targets: &[JointAngles],
@@ -890,6 +870,7 @@ pub(super) mod tests {
             0.0,
             0.1,
             tolerance,
+            Limits::DEFAULT,
         );
         assert!(report.unresolved.is_empty(), "{:?}", report.unresolved);
         for i in short {
