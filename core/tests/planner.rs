@@ -358,7 +358,7 @@ fn same_seed_same_plan_everywhere() {
     assert_eq!(plan_digest(&p), EXPECTED_HEX7_SEED_8);
 }
 
-const EXPECTED_HEX7_SEED_8: u64 = 0xd216_fe90_f6e0_5c91;
+const EXPECTED_HEX7_SEED_8: u64 = 0xc3d6_9c37_4823_f0fb;
 
 /// Straight finishes only shorten: on bench scenarios every robot arrives
 /// no later than without them, the plan still verifies, and the bench's
@@ -407,4 +407,24 @@ fn straight_finishes_never_delay_a_robot_and_keep_plans_safe() {
         );
     }
     assert!(gained > 1.0, "{gained} s");
+}
+
+/// Detours for the neighbours of the last robots to arrive, once theirs
+/// are done: a neighbour's detour can clear the way (bench seed 161,
+/// 38.2 s with the late robots' detours alone, lower bound 26.8 s), and
+/// taken only after the late robots' own it cannot take the room those
+/// would have found (bench seed 128: 23.2 s either way, 33.7 s with the
+/// neighbours' detours from the first pass).
+#[test]
+fn neighbours_detour_after_the_last_to_arrive_and_never_before() {
+    for (seed, within_s) in [(161, 30.0), (128, 25.0)] {
+        let p = bench_plan(seed, &CapfParams::default());
+        assert!(p.outcome.complete && p.verification.ok, "seed {seed}");
+        let t = p.outcome.coordination_time_s;
+        println!(
+            "seed {seed}: {t:.2} s, lower bound {:.2} s",
+            p.outcome.lower_bound_s
+        );
+        assert!(t < within_s, "seed {seed}: {t} s");
+    }
 }

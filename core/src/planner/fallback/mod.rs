@@ -27,7 +27,7 @@
 //! between, and nothing else in reach moves); the whole plan is verified
 //! independently anyway.
 
-use std::collections::HashMap;
+use std::collections::{BTreeSet, HashMap};
 
 use crate::focal_plane::FocalPlane;
 use crate::robot::JointAngles;
@@ -178,15 +178,18 @@ pub(crate) fn resolve(
                 .copied()
                 .filter(|&i| plane.robots[i].enabled)
                 .collect();
-            let mut found = find_attempt(
-                plane,
-                angles,
-                targets,
-                &seeds,
-                limits.max_cluster,
-                margin_mm,
-                &mut pairs,
-            );
+            let attempt = |angles: &[JointAngles], pairs: &mut PairMemo| {
+                find_attempt(
+                    plane,
+                    angles,
+                    targets,
+                    &seeds,
+                    limits.max_cluster,
+                    margin_mm,
+                    pairs,
+                )
+            };
+            let mut found = attempt(angles, &mut pairs);
             // No fold-and-deploy from here: send whoever can go straight to
             // its target, then try again from the new configuration. Not for a
             // cluster too large to attempt whole: the partial attempt that
@@ -197,15 +200,7 @@ pub(crate) fn resolve(
                 let direct = straight_waves(plane, angles, targets, &enabled, margin_mm);
                 if !direct.is_empty() {
                     apply(&direct, paths, angles, &mut history, arrival_s, &mut report);
-                    found = find_attempt(
-                        plane,
-                        angles,
-                        targets,
-                        &seeds,
-                        limits.max_cluster,
-                        margin_mm,
-                        &mut pairs,
-                    );
+                    found = attempt(angles, &mut pairs);
                 }
             }
             if let Some((_, waves)) = found {
@@ -269,16 +264,19 @@ const PASSES: usize = 3;
 /// The angles an attempt on the group `seeds` reads (their bits): of the
 /// robots of the cluster grown by [`CLUSTER_GROWTH`] and of every robot
 /// that can touch one of those, which stand still around its moves.
+// A set of the robots reached rather than [`ring`]'s flags: a few dozen
+// robots of a plane of thousands, read for every barren group of a pass.
 fn reads_of(plane: &FocalPlane, angles: &[JointAngles], seeds: &[usize]) -> Vec<u64> {
-    let mut reach = vec![false; plane.len()];
-    for &i in seeds {
-        reach[i] = true;
-    }
+    let mut reach: BTreeSet<usize> = seeds.iter().copied().collect();
     for _ in 0..=CLUSTER_GROWTH {
-        reach = ring(plane, &reach);
+        let grown: Vec<usize> = reach
+            .iter()
+            .flat_map(|&i| plane.neighbours(i).iter().copied())
+            .collect();
+        reach.extend(grown);
     }
-    (0..plane.len())
-        .filter(|&i| reach[i])
+    reach
+        .into_iter()
         .flat_map(|i| [angles[i].alpha.to_bits(), angles[i].beta.to_bits()])
         .collect()
 }

@@ -28,9 +28,11 @@ mod detour;
 use super::RobotOutcome;
 use super::sampling::{Mover, keeps_margin};
 
-/// Passes over the robots: a finish can clear the way for another that
-/// was checked before it.
-const PASSES: usize = 3;
+/// Passes over the robots, at most: a finish can clear the way for another
+/// that was checked before it. Both stages (late robots' detours, then
+/// their neighbours' too) end sooner where a pass takes nothing, as most
+/// do within eight (`docs/algorithm.md`).
+const PASSES: usize = 16;
 
 /// Detours are searched for the robots arriving after this fraction of the
 /// coordination time (the latest first): the ones that set it, and the
@@ -86,6 +88,14 @@ pub(super) fn shorten(
             .map(|k| version[k])
             .collect()
     };
+    // Detours first for the late robots alone, until a pass takes
+    // nothing; then also for their neighbours. A neighbour's detour can
+    // clear the way for a late robot, but it is a best response for the
+    // neighbour: taken while the late robots still had better paths to
+    // find, it could take the room they would have found them in (bench
+    // seed 128 took 33.7 s with neighbours' detours from the first pass,
+    // 23.2 s without). Taken only after, it only brings robots in sooner.
+    let mut widened = false;
     for _ in 0..PASSES {
         let mut order: Vec<usize> = (0..plane.len())
             .filter(|&i| plane.robots[i].enabled)
@@ -104,9 +114,17 @@ pub(super) fn shorten(
             .map(due)
             .filter(|t| t.is_finite())
             .fold(0.0, f64::max);
+        let late: Vec<bool> = outcomes
+            .iter()
+            .map(|o| due(o) >= DETOUR_FROM * makespan)
+            .collect();
+        let may_detour = |i: usize, o: &RobotOutcome| {
+            due(o) >= DETOUR_FROM * makespan
+                || (widened && plane.neighbours(i).iter().any(|&k| late[k]))
+        };
         for i in order {
             let o = &mut outcomes[i];
-            let detours = due(o) >= DETOUR_FROM * makespan;
+            let detours = may_detour(i, o);
             let around = versions_around(&version, i);
             if settled[i]
                 .as_ref()
@@ -124,7 +142,7 @@ pub(super) fn shorten(
                 taken += 1;
             }
             // After the waits pulled in: they may bring the arrival earlier.
-            let detours = due(o) >= DETOUR_FROM * makespan;
+            let detours = may_detour(i, o);
             let changed = s.finish(paths, i, targets[i], due(o)).or_else(|| {
                 detours
                     .then(|| s.detour(paths, i, targets[i], due(o)))
@@ -142,7 +160,10 @@ pub(super) fn shorten(
             settled[i] = (version[i] == around[0]).then_some((around, detours));
         }
         if taken == before {
-            break;
+            if widened {
+                break;
+            }
+            widened = true;
         }
     }
     taken
