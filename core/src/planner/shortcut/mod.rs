@@ -40,6 +40,12 @@ const PASSES: usize = 16;
 /// scenarios against 0.9 and 0.5 (`docs/algorithm.md`).
 const DETOUR_FROM: f64 = 0.8;
 
+/// Once the late robots' detours are done, the neighbours of the robots
+/// arriving after this fraction of the coordination time may detour too:
+/// on 200 bench scenarios the same plans as with the neighbours of every
+/// late robot ([`DETOUR_FROM`]) for less planning (`docs/algorithm.md`).
+const CLEAR_FOR: f64 = 0.95;
+
 /// A finish is taken only if it saves at least this much time (s).
 const MIN_GAIN_S: f64 = 0.01;
 
@@ -89,12 +95,13 @@ pub(super) fn shorten(
             .collect()
     };
     // Detours first for the late robots alone, until a pass takes
-    // nothing; then also for their neighbours. A neighbour's detour can
-    // clear the way for a late robot, but it is a best response for the
-    // neighbour: taken while the late robots still had better paths to
-    // find, it could take the room they would have found them in (bench
-    // seed 128 took 33.7 s with neighbours' detours from the first pass,
-    // 23.2 s without). Taken only after, it only brings robots in sooner.
+    // nothing; then also for the latest robots' neighbours. A neighbour's
+    // detour can clear the way for a late robot, but it is a best response
+    // for the neighbour: taken while the late robots still had better
+    // paths to find, it could take the room they would have found them in
+    // (bench seed 128 took 33.7 s with neighbours' detours from the first
+    // pass, 23.2 s without). Taken only after, it only brings robots in
+    // sooner.
     let mut widened = false;
     for _ in 0..PASSES {
         let mut order: Vec<usize> = (0..plane.len())
@@ -114,13 +121,13 @@ pub(super) fn shorten(
             .map(due)
             .filter(|t| t.is_finite())
             .fold(0.0, f64::max);
-        let late: Vec<bool> = outcomes
+        let latest: Vec<bool> = outcomes
             .iter()
-            .map(|o| due(o) >= DETOUR_FROM * makespan)
+            .map(|o| due(o) >= CLEAR_FOR * makespan)
             .collect();
         let may_detour = |i: usize, o: &RobotOutcome| {
             due(o) >= DETOUR_FROM * makespan
-                || (widened && plane.neighbours(i).iter().any(|&k| late[k]))
+                || (widened && plane.neighbours(i).iter().any(|&k| latest[k]))
         };
         for i in order {
             let o = &mut outcomes[i];
