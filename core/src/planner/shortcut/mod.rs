@@ -29,9 +29,10 @@ use super::RobotOutcome;
 use super::sampling::{Mover, keeps_margin};
 
 /// Passes over the robots, at most: a finish can clear the way for another
-/// that was checked before it. Both stages (late robots' detours, then
-/// their neighbours' too) end sooner where a pass takes nothing, as most
-/// do within eight (`docs/algorithm.md`).
+/// that was checked before it. Each stage (the late robots' detours, then
+/// the latest robots' neighbours' too) ends sooner, at a pass that takes
+/// nothing: with 8 and 16 the first stage alone gave nearly the same
+/// plans on 200 bench scenarios (`docs/algorithm.md`).
 const PASSES: usize = 16;
 
 /// Detours are searched for the robots arriving after this fraction of the
