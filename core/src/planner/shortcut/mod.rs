@@ -43,8 +43,9 @@ const DETOUR_FROM: f64 = 0.8;
 
 /// Once the late robots' detours are done, the neighbours of the robots
 /// arriving after this fraction of the coordination time may detour too:
-/// on 200 bench scenarios the same plans as with the neighbours of every
-/// late robot ([`DETOUR_FROM`]) for less planning (`docs/algorithm.md`).
+/// on 200 bench scenarios the same coordination time in each as with the
+/// neighbours of every late robot ([`DETOUR_FROM`]), for less planning
+/// (`docs/algorithm.md`).
 const CLEAR_FOR: f64 = 0.95;
 
 /// A finish is taken only if it saves at least this much time (s).
