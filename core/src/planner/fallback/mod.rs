@@ -27,7 +27,9 @@
 //! between, and nothing else in reach moves); the whole plan is verified
 //! independently anyway.
 
-use std::collections::{BTreeSet, HashMap};
+use std::collections::BTreeSet;
+
+use rustc_hash::FxHashMap;
 
 use crate::focal_plane::FocalPlane;
 use crate::robot::JointAngles;
@@ -147,7 +149,7 @@ pub(crate) fn resolve(
     // anyone. With one pass, such a plan from the start configuration left
     // robots short and the one from where the field stopped was kept, the
     // field's 40 s and all (`docs/algorithm.md`).
-    let mut barren = Barren::new();
+    let mut barren = Barren::default();
     for _ in 0..limits.passes {
         let pending: Vec<usize> = (0..n)
             .filter(|&i| plane.robots[i].enabled && !at_target(i, angles))
@@ -256,7 +258,7 @@ pub(crate) fn resolve(
 
 /// Groups of [`resolve`] whose pass moved nobody, by their robots: what
 /// their attempts read ([`reads_of`]) and why each robot stays.
-type Barren = HashMap<Vec<usize>, (Vec<u64>, Vec<(usize, String)>)>;
+type Barren = FxHashMap<Vec<usize>, (Vec<u64>, Vec<(usize, String)>)>;
 
 /// The most passes of [`resolve`] over what is still short.
 const PASSES: usize = 3;

@@ -90,7 +90,7 @@ pub(super) fn retract(
     // plane, `csa plan --layout hex:500 --seed 0`). The first time, the
     // robots stop turning towards their aim (turning on the way can take
     // a robot back into the room just made); the second, this order fails.
-    let mut seen = std::collections::HashSet::new();
+    let mut seen = rustc_hash::FxHashSet::default();
     let mut plain = false;
     // The robots the last make-way moves were for, and those they no
     // longer serve.
@@ -271,24 +271,25 @@ fn barring_pair(
             .neighbours(i)
             .iter()
             .filter(|&&j| {
-                j > i && todo.contains(&j) && bar_each_other(plane, angles, i, j, margin_mm, &[])
+                j > i && todo.contains(&j) && bar_each_other(plane, angles, i, j, margin_mm, None)
             })
             .find_map(|&j| pair_search(plane, angles, i, j, margin_mm, pairs))
     })
 }
 
 /// Whether robots `i` and `j` could each retract were the other (and
-/// `absent`) not there.
+/// `absent`, a third) not there.
 fn bar_each_other(
     plane: &FocalPlane,
     angles: &[JointAngles],
     i: usize,
     j: usize,
     margin_mm: f64,
-    absent: &[usize],
+    absent: Option<usize>,
 ) -> bool {
     let without = |r: usize, other: usize| {
-        let gone: Vec<usize> = absent.iter().copied().chain([other]).collect();
+        // `other` twice when there is no third: the same set.
+        let gone = [other, absent.unwrap_or(other)];
         reachable_without(plane, r, angles, Goal::Retracted, margin_mm, &gone)
     };
     without(i, j) && without(j, i)
@@ -350,14 +351,21 @@ fn aside_for_pair(
             if j < i || !todo.contains(&j) {
                 continue;
             }
-            let thirds = plane.neighbours(i).iter().chain(plane.neighbours(j));
+            // A robot beside both is tried once: a second try would find
+            // the same and only spend the budget.
+            let thirds = plane.neighbours(i).iter().chain(
+                plane
+                    .neighbours(j)
+                    .iter()
+                    .filter(|k| !plane.neighbours(i).contains(k)),
+            );
             for &k in thirds {
                 if k == i || k == j || !cluster[k] {
                     continue;
                 }
                 // Sound, as in `barring_pair`: if the two could not retract
                 // with k gone as well, no pose of k helps.
-                if !bar_each_other(plane, angles, i, j, margin_mm, &[k]) {
+                if !bar_each_other(plane, angles, i, j, margin_mm, Some(k)) {
                     continue;
                 }
                 let here = angles[k];
@@ -371,7 +379,7 @@ fn aside_for_pair(
                     }
                     budget -= 1;
                     trial[k] = goal;
-                    let frees = bar_each_other(plane, &trial, i, j, margin_mm, &[]);
+                    let frees = bar_each_other(plane, &trial, i, j, margin_mm, None);
                     let found = frees
                         .then(|| search(plane, k, angles, Goal::Exact(goal), margin_mm))
                         .flatten()
@@ -406,7 +414,7 @@ fn aside_for_pair(
 /// each retry of orders, 165 s (the same plan). Bench seed 194 (`csa plan
 /// --seed 194 --revisions 0`) asked the same failing search 14 times
 /// across attempts; one memo for all of them (`super::resolve`'s).
-pub(super) type PairMemo = std::collections::HashMap<Vec<u64>, Option<Vec<Wave>>>;
+pub(super) type PairMemo = rustc_hash::FxHashMap<Vec<u64>, Option<Vec<Wave>>>;
 
 /// Puts each robot that moves in `wave` at the end of its path.
 pub(super) fn advance(angles: &mut [JointAngles], wave: &Wave) {

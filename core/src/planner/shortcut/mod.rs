@@ -123,10 +123,15 @@ pub(super) fn shorten(
             .map(due)
             .filter(|t| t.is_finite())
             .fold(0.0, f64::max);
-        let latest: Vec<bool> = outcomes
-            .iter()
-            .map(|o| due(o) >= CLEAR_FOR * makespan)
-            .collect();
+        // Read only once widened.
+        let latest: Vec<bool> = if widened {
+            outcomes
+                .iter()
+                .map(|o| due(o) >= CLEAR_FOR * makespan)
+                .collect()
+        } else {
+            Vec::new()
+        };
         let may_detour = |i: usize, o: &RobotOutcome| {
             due(o) >= DETOUR_FROM * makespan
                 || (widened && plane.neighbours(i).iter().any(|&k| latest[k]))

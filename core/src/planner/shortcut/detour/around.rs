@@ -209,15 +209,30 @@ impl<'a> Around<'a> {
             end_s: self.moving_until[j].min(t1),
             speed_mm_s: w.speed[n],
         };
+        // Whoever stands still over the step has its capsule at the step's
+        // start at hand (the same bits): only a mover's is computed again.
+        let bits = |a: JointAngles| (a.alpha.to_bits(), a.beta.to_bits());
+        let n_start = bits(w.paths[n].at(t0));
         keeps_margin(t0, me, them, w.margin_mm, MIN_STEP_MM, |t| {
-            let s = ((t - t0) / STEP_S).clamp(0.0, 1.0);
-            let a = JointAngles::new(
-                from.alpha + (to.alpha - from.alpha) * s,
-                from.beta + (to.beta - from.beta) * s,
-            );
-            plane
-                .capsule(i, a)
-                .clearance(&plane.capsule(n, w.paths[n].at(t.min(t1))))
+            let mine = if moving {
+                let s = ((t - t0) / STEP_S).clamp(0.0, 1.0);
+                plane.capsule(
+                    i,
+                    JointAngles::new(
+                        from.alpha + (to.alpha - from.alpha) * s,
+                        from.beta + (to.beta - from.beta) * s,
+                    ),
+                )
+            } else {
+                c0.capsule
+            };
+            let there = w.paths[n].at(t.min(t1));
+            let theirs = if bits(there) == n_start {
+                n0.capsule
+            } else {
+                plane.capsule(n, there)
+            };
+            mine.clearance(&theirs)
         })
     }
 

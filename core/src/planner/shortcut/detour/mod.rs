@@ -30,8 +30,10 @@
 mod around;
 
 use std::cmp::Ordering;
-use std::collections::{BinaryHeap, HashMap, HashSet};
+use std::collections::BinaryHeap;
 use std::rc::Rc;
+
+use rustc_hash::{FxHashMap, FxHashSet};
 
 use crate::focal_plane::FocalPlane;
 use crate::robot::JointAngles;
@@ -157,7 +159,7 @@ pub(super) fn detour(
     };
     let go = |c: (i32, i32)| (f64::from(c.0.abs()) * da / va).max(f64::from(c.1.abs()) * db / vb);
     let start = own.at(0.0);
-    let mut cells: HashMap<(i32, i32), Cell> = HashMap::new();
+    let mut cells: FxHashMap<(i32, i32), Cell> = FxHashMap::default();
     let mut cell_of = |c: (i32, i32)| -> Cell {
         cells
             .entry(c)
@@ -285,8 +287,8 @@ pub(super) fn detour(
 struct Frontier {
     states: Vec<State>,
     open: BinaryHeap<Open>,
-    best: HashMap<((i32, i32), usize), u32>,
-    closed: HashSet<((i32, i32), usize)>,
+    best: FxHashMap<((i32, i32), usize), u32>,
+    closed: FxHashSet<((i32, i32), usize)>,
 }
 
 impl Frontier {
