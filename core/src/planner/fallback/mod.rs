@@ -35,14 +35,15 @@ use crate::focal_plane::FocalPlane;
 use crate::robot::JointAngles;
 use crate::trajectory::RobotTrajectory;
 
+mod attempt;
 mod pair;
 mod retract;
 mod search;
 mod sweep;
 mod timing;
 
-use retract::{PairMemo, Scope, advance, retract, retract_retrying, wave};
-use search::Goal;
+use attempt::{attempt_partly, find_attempt, straight_waves};
+use retract::{PairMemo, advance};
 use sweep::Sweep;
 
 /// Orders of precedence tried for a retraction.
@@ -109,37 +110,23 @@ pub(crate) fn resolve(
     limits: Limits,
 ) -> Report {
     let n = plane.len();
-    let mut report = Report {
-        end_s: t0,
-        ..Report::default()
-    };
-    // Every robot's fallback moves so far: their sweeps and when they end
-    // (s). A move starts once the robot's own previous move and every
-    // earlier-wave move of a neighbour whose sweep it meets have ended; a
-    // later-wave move that meets it waits for it in turn, so two moves that
-    // meet keep their wave order and all others may overlap in time.
-    let mut history: Vec<Vec<(Sweep, f64)>> = (0..n).map(|_| Vec::new()).collect();
-    // Attempts that meet the same dead end ask the same pair searches.
-    let mut pairs = PairMemo::default();
-    let at_target = |i: usize, a: &[JointAngles]| {
-        (a[i].alpha - targets[i].alpha).abs() < tolerance_deg
-            && (a[i].beta - targets[i].beta).abs() < tolerance_deg
-    };
-    // Schedules waves and marks every robot they bring to its target as
-    // arrived at the end of its own last move.
-    let apply = |waves: &[Wave],
-                 paths: &mut [RobotTrajectory],
-                 angles: &mut [JointAngles],
-                 history: &mut [Vec<(Sweep, f64)>],
-                 arrival_s: &mut [Option<f64>],
-                 report: &mut Report| {
-        report.waves += waves.len();
-        schedule(plane, waves, paths, angles, history, t0, margin_mm, report);
-        for (i, _) in waves.iter().flatten() {
-            if at_target(*i, angles) {
-                arrival_s[*i] = Some(paths[*i].end_s());
-            }
-        }
+    let mut r = Resolver {
+        plane,
+        targets,
+        angles,
+        paths,
+        arrival_s,
+        t0,
+        margin_mm,
+        tolerance_deg,
+        limits,
+        history: (0..n).map(|_| Vec::new()).collect(),
+        pairs: PairMemo::default(),
+        barren: Barren::default(),
+        report: Report {
+            end_s: t0,
+            ..Report::default()
+        },
     };
     // A cluster too large to attempt whole gets a partial attempt, which
     // leaves the robots it could not bring through where they stand, among
@@ -149,111 +136,176 @@ pub(crate) fn resolve(
     // anyone. With one pass, such a plan from the start configuration left
     // robots short and the one from where the field stopped was kept, the
     // field's 40 s and all (`docs/algorithm.md`).
-    let mut barren = Barren::default();
     for _ in 0..limits.passes {
-        let pending: Vec<usize> = (0..n)
-            .filter(|&i| plane.robots[i].enabled && !at_target(i, angles))
-            .collect();
-        if pending.is_empty() {
+        let mut stuck = vec![false; n];
+        for i in (0..n).filter(|&i| plane.robots[i].enabled && !r.at_target(i)) {
+            stuck[i] = true;
+        }
+        if !stuck.contains(&true) {
             break;
         }
         // Clusters: the stuck robots and every robot that can touch them,
         // split into groups that cannot touch each other; each is
         // attempted on its own, grown by one more ring if it fails.
-        let mut stuck = vec![false; n];
-        for &i in &pending {
-            stuck[i] = true;
-        }
-        let waves_before = report.waves;
-        report.unresolved.clear();
+        let waves_before = r.report.waves;
+        r.report.unresolved.clear();
         for seeds in groups(plane, &ring(plane, &stuck)) {
-            // What came to nothing before comes to nothing again.
-            if let Some((reads, why)) = barren.get(&seeds)
-                && *reads == reads_of(plane, angles, &seeds)
-            {
-                report.unresolved.extend(why.iter().cloned());
-                continue;
-            }
-            let group_start = report.waves;
-            let enabled: Vec<usize> = seeds
-                .iter()
-                .copied()
-                .filter(|&i| plane.robots[i].enabled)
-                .collect();
-            let attempt = |angles: &[JointAngles], pairs: &mut PairMemo| {
-                find_attempt(
-                    plane,
-                    angles,
-                    targets,
-                    &seeds,
-                    limits.max_cluster,
-                    margin_mm,
-                    pairs,
-                )
-            };
-            let mut found = attempt(angles, &mut pairs);
-            // No fold-and-deploy from here: send whoever can go straight to
-            // its target, then try again from the new configuration. Not for a
-            // cluster too large to attempt whole: the partial attempt that
-            // follows folds those robots again (`csa plan --layout hex:5000
-            // --seed 0`: 61.8 s of coordination and 5000 of 5000 robots without
-            // the straight waves, 79.3 s and 4998 with them).
-            if found.is_none() && enabled.len() <= limits.max_cluster {
-                let direct = straight_waves(plane, angles, targets, &enabled, margin_mm);
-                if !direct.is_empty() {
-                    apply(&direct, paths, angles, &mut history, arrival_s, &mut report);
-                    found = attempt(angles, &mut pairs);
-                }
-            }
-            if let Some((_, waves)) = found {
-                apply(&waves, paths, angles, &mut history, arrival_s, &mut report);
-                continue;
-            }
-            // No attempt brings the whole cluster in (or it is too large to
-            // try): bring in whom a partial one can, if that is more.
-            let mut partial =
-                attempt_partly(plane, angles, targets, &enabled, margin_mm, &mut pairs);
-            let mut after = angles.to_vec();
-            for wave in &partial.waves {
-                advance(&mut after, wave);
-            }
-            let arrived = |a: &[JointAngles]| enabled.iter().filter(|&&i| at_target(i, a)).count();
-            if arrived(&after) > arrived(angles) {
-                apply(
-                    &partial.waves,
-                    paths,
-                    angles,
-                    &mut history,
-                    arrival_s,
-                    &mut report,
-                );
-            } else {
-                // Its reasons are of a configuration not taken.
-                partial.left_out.clear();
-            }
-            let mut why = Vec::new();
-            for &i in &seeds {
-                if plane.robots[i].enabled && !at_target(i, angles) {
-                    let reason = match partial.left_out.iter().position(|(j, _)| *j == i) {
-                        Some(k) => partial.left_out.swap_remove(k).1,
-                        None => "deadlocked, and no collision-free way to its target was found \
-                                 with the robots around it folded and redeployed"
-                            .to_string(),
-                    };
-                    why.push((i, reason));
-                }
-            }
-            if report.waves == group_start {
-                let reads = reads_of(plane, angles, &seeds);
-                barren.insert(seeds, (reads, why.clone()));
-            }
-            report.unresolved.extend(why);
+            r.group(seeds);
         }
-        if report.unresolved.is_empty() || report.waves == waves_before {
+        if r.report.unresolved.is_empty() || r.report.waves == waves_before {
             break;
         }
     }
-    report
+    r.report
+}
+
+/// [`resolve`]'s inputs and what it has planned so far.
+struct Resolver<'a> {
+    plane: &'a FocalPlane,
+    targets: &'a [JointAngles],
+    angles: &'a mut [JointAngles],
+    paths: &'a mut [RobotTrajectory],
+    arrival_s: &'a mut [Option<f64>],
+    t0: f64,
+    margin_mm: f64,
+    tolerance_deg: f64,
+    limits: Limits,
+    /// Every robot's fallback moves so far: their sweeps and when they
+    /// end (s). A move starts once the robot's own previous move and
+    /// every earlier-wave move of a neighbour whose sweep it meets have
+    /// ended; a later-wave move that meets it waits for it in turn, so two
+    /// moves that meet keep their wave order and all others may overlap
+    /// in time.
+    history: Vec<Vec<(Sweep, f64)>>,
+    /// Attempts that meet the same dead end ask the same pair searches.
+    pairs: PairMemo,
+    barren: Barren,
+    report: Report,
+}
+
+impl Resolver<'_> {
+    /// Whether robot `i` stands at its target in `angles`.
+    fn at_target_in(&self, i: usize, angles: &[JointAngles]) -> bool {
+        let t = self.targets[i];
+        (angles[i].alpha - t.alpha).abs() < self.tolerance_deg
+            && (angles[i].beta - t.beta).abs() < self.tolerance_deg
+    }
+
+    fn at_target(&self, i: usize) -> bool {
+        self.at_target_in(i, self.angles)
+    }
+
+    /// Schedules `waves` and marks every robot they bring to its target
+    /// as arrived at the end of its own last move.
+    fn apply(&mut self, waves: &[Wave]) {
+        self.report.waves += waves.len();
+        schedule(
+            self.plane,
+            waves,
+            self.paths,
+            self.angles,
+            &mut self.history,
+            self.t0,
+            self.margin_mm,
+            &mut self.report,
+        );
+        for (i, _) in waves.iter().flatten() {
+            if self.at_target(*i) {
+                self.arrival_s[*i] = Some(self.paths[*i].end_s());
+            }
+        }
+    }
+
+    /// The cluster's whole attempt ([`find_attempt`]) from where the
+    /// robots stand.
+    fn find_attempt(&mut self, seeds: &[usize]) -> Option<(Vec<usize>, Vec<Wave>)> {
+        find_attempt(
+            self.plane,
+            self.angles,
+            self.targets,
+            seeds,
+            self.limits.max_cluster,
+            self.margin_mm,
+            &mut self.pairs,
+        )
+    }
+
+    /// One group of a pass: its whole attempt, else straight waves and the
+    /// whole attempt again, else a partial attempt if that brings in more;
+    /// the robots still short go to the report with the reason.
+    fn group(&mut self, seeds: Vec<usize>) {
+        let plane = self.plane;
+        // What came to nothing before comes to nothing again.
+        if let Some((reads, why)) = self.barren.get(&seeds)
+            && *reads == reads_of(plane, self.angles, &seeds)
+        {
+            self.report.unresolved.extend(why.iter().cloned());
+            return;
+        }
+        let group_start = self.report.waves;
+        let enabled: Vec<usize> = seeds
+            .iter()
+            .copied()
+            .filter(|&i| plane.robots[i].enabled)
+            .collect();
+        let mut found = self.find_attempt(&seeds);
+        // No fold-and-deploy from here: send whoever can go straight to
+        // its target, then try again from the new configuration. Not for a
+        // cluster too large to attempt whole: the partial attempt that
+        // follows folds those robots again (`csa plan --layout hex:5000
+        // --seed 0`: 61.8 s of coordination and 5000 of 5000 robots without
+        // the straight waves, 79.3 s and 4998 with them).
+        if found.is_none() && enabled.len() <= self.limits.max_cluster {
+            let direct = straight_waves(plane, self.angles, self.targets, &enabled, self.margin_mm);
+            if !direct.is_empty() {
+                self.apply(&direct);
+                found = self.find_attempt(&seeds);
+            }
+        }
+        if let Some((_, waves)) = found {
+            self.apply(&waves);
+            return;
+        }
+        // No attempt brings the whole cluster in (or it is too large to
+        // try): bring in whom a partial one can, if that is more.
+        let mut partial = attempt_partly(
+            plane,
+            self.angles,
+            self.targets,
+            &enabled,
+            self.margin_mm,
+            &mut self.pairs,
+        );
+        let mut after = self.angles.to_vec();
+        for wave in &partial.waves {
+            advance(&mut after, wave);
+        }
+        let arrived =
+            |a: &[JointAngles]| enabled.iter().filter(|&&i| self.at_target_in(i, a)).count();
+        if arrived(&after) > arrived(self.angles) {
+            self.apply(&partial.waves);
+        } else {
+            // Its reasons are of a configuration not taken.
+            partial.left_out.clear();
+        }
+        let mut why = Vec::new();
+        for &i in &seeds {
+            if plane.robots[i].enabled && !self.at_target(i) {
+                let reason = match partial.left_out.iter().position(|(j, _)| *j == i) {
+                    Some(k) => partial.left_out.swap_remove(k).1,
+                    None => "deadlocked, and no collision-free way to its target was found \
+                             with the robots around it folded and redeployed"
+                        .to_string(),
+                };
+                why.push((i, reason));
+            }
+        }
+        if self.report.waves == group_start {
+            let reads = reads_of(plane, self.angles, &seeds);
+            self.barren.insert(seeds, (reads, why.clone()));
+        }
+        self.report.unresolved.extend(why);
+    }
 }
 
 /// Groups of [`resolve`] whose pass moved nobody, by their robots: what
@@ -281,70 +333,6 @@ fn reads_of(plane: &FocalPlane, angles: &[JointAngles], seeds: &[usize]) -> Vec<
         .into_iter()
         .flat_map(|i| [angles[i].alpha.to_bits(), angles[i].beta.to_bits()])
         .collect()
-}
-
-/// The cluster grown from `seeds` (one ring at most, of `max_cluster`
-/// robots at most) whose fold-and-deploy attempt succeeds, with its waves.
-fn find_attempt(
-    plane: &FocalPlane,
-    angles: &[JointAngles],
-    targets: &[JointAngles],
-    seeds: &[usize],
-    max_cluster: usize,
-    margin_mm: f64,
-    pairs: &mut PairMemo,
-) -> Option<(Vec<usize>, Vec<Wave>)> {
-    let n = plane.len();
-    let mut members = vec![false; n];
-    for &i in seeds {
-        members[i] = true;
-    }
-    let mut tried: Option<Vec<usize>> = None;
-    for _ in 0..=CLUSTER_GROWTH {
-        let cluster: Vec<usize> = (0..n)
-            .filter(|&i| members[i] && plane.robots[i].enabled)
-            .collect();
-        // An attempt is a function of the cluster and the angles alone: a
-        // ring that adds nobody (the cluster is the whole plane, or all it
-        // could touch) would fail again the same way, 20 s of searches on
-        // `csa plan --layout hex:500 --seed 220`.
-        if cluster.len() > max_cluster || tried.as_ref() == Some(&cluster) {
-            return None;
-        }
-        if let Some(waves) = attempt(plane, angles, targets, &cluster, margin_mm, pairs) {
-            return Some((cluster, waves));
-        }
-        members = ring(plane, &members);
-        tried = Some(cluster);
-    }
-    None
-}
-
-/// Waves that send robots of `cluster` straight to their targets while any
-/// can go (possibly none).
-fn straight_waves(
-    plane: &FocalPlane,
-    angles: &[JointAngles],
-    targets: &[JointAngles],
-    cluster: &[usize],
-    margin_mm: f64,
-) -> Vec<Wave> {
-    let mut now = angles.to_vec();
-    let mut waves = Vec::new();
-    for _ in 0..cluster.len() {
-        let todo: Vec<usize> = cluster
-            .iter()
-            .copied()
-            .filter(|&i| now[i] != targets[i])
-            .collect();
-        let moves = wave(plane, &now, &todo, |i| Goal::Exact(targets[i]), margin_mm);
-        if moves.is_empty() {
-            break;
-        }
-        advance(&mut now, &moves);
-        waves.push(moves);
-    }
-    waves
 }
 
 /// Appends `waves` to the paths, each move as early as the sweeps allow
@@ -445,236 +433,6 @@ fn groups(plane: &FocalPlane, marked: &[bool]) -> Vec<Vec<usize>> {
     out
 }
 
-/// The fallback's waves for `cluster`, every other robot standing still:
-/// retract the cluster from `angles`, turn the retracted robots to where
-/// the retraction from the targets ends, then play that retraction
-/// backwards. `None` when some step finds no path.
-///
-/// A robot's own motion is then its fold, its folded turn and its deploy
-/// one after the other, where going straight would move both joints at
-/// once. So each retraction turns the first arm on its way where it can
-/// ([`Goal::FoldTowards`]): the one from the targets towards the start's
-/// alpha, by as much as its second arm's travel covers in time, and the
-/// one from `angles` towards wherever the first ended. On 100 bench
-/// scenarios this took the mean coordination from 45.2 s to 34.8 s
-/// (`docs/algorithm.md`).
-fn attempt(
-    plane: &FocalPlane,
-    angles: &[JointAngles],
-    targets: &[JointAngles],
-    cluster: &[usize],
-    margin_mm: f64,
-    pairs: &mut PairMemo,
-) -> Option<Vec<Wave>> {
-    let deploy_aim = deploy_aim(plane, angles, targets);
-    let mut back = at_targets(angles, cluster, targets);
-    let unfold = retract_retrying(plane, &mut back, cluster, &deploy_aim, margin_mm, pairs)?;
-    let fold_aim: Vec<f64> = back.iter().map(|a| a.alpha).collect();
-    let mut out = angles.to_vec();
-    let fold = retract_retrying(plane, &mut out, cluster, &fold_aim, margin_mm, pairs)?;
-    let (turn, stuck) = turns(plane, &out, &back, cluster, margin_mm);
-    stuck.is_empty().then(|| join(fold, turn, unfold))
-}
-
-/// `world` with the robots of `going` at their targets.
-fn at_targets(world: &[JointAngles], going: &[usize], targets: &[JointAngles]) -> Vec<JointAngles> {
-    let mut out = world.to_vec();
-    for &i in going {
-        out[i] = targets[i];
-    }
-    out
-}
-
-/// Where each robot's retraction from its target aims its first arm
-/// (degrees): towards the alpha it starts from, by as much as its second
-/// arm's travel covers in time.
-fn deploy_aim(plane: &FocalPlane, angles: &[JointAngles], targets: &[JointAngles]) -> Vec<f64> {
-    let g = &plane.geometry;
-    targets
-        .iter()
-        .zip(angles)
-        .map(|(t, a)| {
-            let covered = (180.0 - t.beta).abs() * g.alpha_speed_dps / g.beta_speed_dps;
-            t.alpha + (a.alpha - t.alpha).clamp(-covered, covered)
-        })
-        .collect()
-}
-
-/// The fold's waves, the turns, and the retraction from the targets
-/// (`unfold`) played backwards: the deploy.
-fn join(fold: Vec<Wave>, turn: Vec<Wave>, unfold: Vec<Wave>) -> Vec<Wave> {
-    let mut waves = fold;
-    waves.extend(turn);
-    waves.extend(unfold.into_iter().rev().map(|wave| {
-        wave.into_iter()
-            .map(|(i, mut cells)| {
-                cells.reverse();
-                (i, cells)
-            })
-            .collect()
-    }));
-    waves
-}
-
-/// Waves turning the retracted robots of `cluster` from `out` to `back`
-/// (between two retracted states only alpha turns), and the robots that
-/// find no way.
-fn turns(
-    plane: &FocalPlane,
-    out: &[JointAngles],
-    back: &[JointAngles],
-    cluster: &[usize],
-    margin_mm: f64,
-) -> (Vec<Wave>, Vec<usize>) {
-    let mut now = out.to_vec();
-    let mut waves = Vec::new();
-    loop {
-        let todo: Vec<usize> = cluster
-            .iter()
-            .copied()
-            .filter(|&i| (now[i].alpha - back[i].alpha).abs() > 1e-6)
-            .collect();
-        let moves = wave(plane, &now, &todo, |i| Goal::Exact(back[i]), margin_mm);
-        if moves.is_empty() {
-            return (waves, todo);
-        }
-        advance(&mut now, &moves);
-        waves.push(moves);
-    }
-}
-
-/// What a partial attempt brings in: its waves (none when nobody goes
-/// through), and why each robot of the cluster left out stays.
-struct Partial {
-    waves: Vec<Wave>,
-    left_out: Vec<(usize, String)>,
-}
-
-/// As [`attempt`], for a cluster whose whole attempt fails: the robots
-/// that can retract both from their targets and from `angles` go
-/// through, the others stay where the fold leaves them and the deploy is
-/// planned around them (again, without whoever cannot retract then,
-/// until nobody drops out).
-fn attempt_partly(
-    plane: &FocalPlane,
-    angles: &[JointAngles],
-    targets: &[JointAngles],
-    cluster: &[usize],
-    margin_mm: f64,
-    pairs: &mut PairMemo,
-) -> Partial {
-    let mut left_out = Vec::new();
-    // Keeps the robots of `going` for which `keep` holds, and says why
-    // the others stay; whether any did.
-    let mut leave_out = |going: &mut Vec<usize>, keep: &dyn Fn(usize) -> Result<(), String>| {
-        let before = going.len();
-        going.retain(|&i| match keep(i) {
-            Ok(()) => true,
-            Err(why) => {
-                left_out.push((i, why));
-                false
-            }
-        });
-        going.len() < before
-    };
-    let deploy_aim = deploy_aim(plane, angles, targets);
-    let mut probe = at_targets(angles, cluster, targets);
-    let _ = retract(
-        plane,
-        &mut probe,
-        cluster,
-        &deploy_aim,
-        margin_mm,
-        Scope::AsMany,
-        pairs,
-    );
-    let mut going = cluster.to_vec();
-    leave_out(&mut going, &|i| {
-        (probe[i].beta == 180.0).then_some(()).ok_or_else(|| {
-            "no way found to retract from its target with the robots around it at theirs"
-                .to_string()
-        })
-    });
-    let fold_aim: Vec<f64> = probe.iter().map(|a| a.alpha).collect();
-    let mut out = angles.to_vec();
-    let (fold, _) = retract(
-        plane,
-        &mut out,
-        &going,
-        &fold_aim,
-        margin_mm,
-        Scope::AsMany,
-        pairs,
-    );
-    leave_out(&mut going, &|i| {
-        (out[i].beta == 180.0)
-            .then_some(())
-            .ok_or_else(|| "no way found to retract from where it stands".to_string())
-    });
-    loop {
-        if going.is_empty() {
-            return Partial {
-                waves: Vec::new(),
-                left_out,
-            };
-        }
-        let mut back = at_targets(&out, &going, targets);
-        // A target too near a robot that stays is no start for the
-        // retraction (a search may leave a start inside the margin, and
-        // played backwards that would end in a collision).
-        let mut staying = vec![true; plane.len()];
-        for &i in &going {
-            staying[i] = false;
-        }
-        let near_staying =
-            |i: usize| {
-                let here = plane.capsule(i, back[i]);
-                match plane.neighbours(i).iter().find(|&&k| {
-                    staying[k] && here.clearance(&plane.capsule(k, back[k])) < margin_mm
-                }) {
-                    Some(&k) => Err(format!(
-                        "its target is within {margin_mm} mm of robot {}, which stays where it is",
-                        plane.robots[k].id
-                    )),
-                    None => Ok(()),
-                }
-            };
-        if leave_out(&mut going, &near_staying) {
-            continue;
-        }
-        let (unfold, _) = retract(
-            plane,
-            &mut back,
-            &going,
-            &deploy_aim,
-            margin_mm,
-            Scope::AsMany,
-            pairs,
-        );
-        let retracted = |i: usize| {
-            (back[i].beta == 180.0).then_some(()).ok_or_else(|| {
-                "no way found to retract from its target around the robots that stay".to_string()
-            })
-        };
-        if leave_out(&mut going, &retracted) {
-            continue;
-        }
-        // Whoever cannot turn stays folded where the fold left it.
-        let (turn, stuck) = turns(plane, &out, &back, &going, margin_mm);
-        if stuck.is_empty() {
-            return Partial {
-                waves: join(fold, turn, unfold),
-                left_out,
-            };
-        }
-        leave_out(&mut going, &|i| {
-            (!stuck.contains(&i)).then_some(()).ok_or_else(|| {
-                "no way found to turn, folded, to where its deploy starts".to_string()
-            })
-        });
-    }
-}
-
 /// Appends robot `i`'s move along `cells` to its path from time `t` (s),
 /// at full speed; returns when it stops.
 fn run_move(
@@ -705,6 +463,8 @@ pub(super) mod tests {
     #[cfg(target_arch = "wasm32")]
     use wasm_bindgen_test::wasm_bindgen_test as test;
 
+    use super::attempt::Partial;
+    use super::retract::{Scope, retract};
     use super::*;
     use crate::assignment::{AssignmentOptions, assign};
     use crate::focal_plane::Configuration;
