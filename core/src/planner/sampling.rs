@@ -40,16 +40,29 @@ pub(super) fn keeps_margin(
     min_step_mm: f64,
     clearance: impl Fn(f64) -> f64,
 ) -> bool {
+    first_loss(t0, a, b, margin_mm, min_step_mm, clearance).is_none()
+}
+
+/// [`keeps_margin`], telling where it fails: the first sample (s) whose
+/// clearance is under `margin_mm`, if any.
+pub(super) fn first_loss(
+    t0: f64,
+    a: Mover,
+    b: Mover,
+    margin_mm: f64,
+    min_step_mm: f64,
+    clearance: impl Fn(f64) -> f64,
+) -> Option<f64> {
     let end = a.end_s.max(b.end_s);
     let mut t = t0;
     loop {
         let c = clearance(t);
         if c < margin_mm {
-            return false;
+            return Some(t);
         }
         let v = a.speed_from(t) + b.speed_from(t);
         if t >= end || v == 0.0 {
-            return true;
+            return None;
         }
         t = (t + (c - margin_mm / 2.0).max(min_step_mm) / v).min(end);
     }
@@ -74,6 +87,13 @@ mod tests {
         };
         assert!(keeps_margin(0.0, m, m, 1.0, 0.0, gap));
         assert!(!keeps_margin(0.0, m, m, 3.0, 0.0, gap));
+        // The first sample under the margin comes after the margin is lost
+        // (3.5 s), and still keeps half of it.
+        let lost = first_loss(0.0, m, m, 3.0, 0.0, gap).expect("the margin is lost");
+        assert!(
+            lost >= 3.5 && gap(lost) < 3.0 && gap(lost) >= 1.5,
+            "{lost} s"
+        );
         // Once one has stopped, only the other closes the gap.
         let still = Mover {
             end_s: 0.0,

@@ -26,7 +26,7 @@ use crate::trajectory::{JointPath, RobotTrajectory};
 mod detour;
 
 use super::RobotOutcome;
-use super::sampling::{Mover, keeps_margin};
+use super::sampling::{Mover, first_loss, keeps_margin};
 
 /// Passes over the robots, at most: a finish can clear the way for another
 /// that was checked before it. Each stage (the late robots' detours, then
@@ -198,8 +198,9 @@ struct Shortener<'p> {
     speed: Vec<f64>,
     margin_mm: f64,
     step_s: f64,
-    /// The robot that barred the last change checked.
-    blocker: Cell<Option<usize>>,
+    /// The robot that barred the last change checked, and the time (s)
+    /// it was first seen too close.
+    blocker: Cell<Option<(usize, f64)>>,
 }
 
 impl Shortener<'_> {
@@ -331,9 +332,24 @@ impl Shortener<'_> {
             speed_mm_s: speed_of(plane, path),
         };
         // The robot that barred the last change is the likeliest to bar
-        // this one: checked first, a failing change fails fast.
-        let blocker = self.blocker.get();
-        let first = blocker.filter(|k| plane.neighbours(i).contains(k));
+        // this one: checked first, a failing change fails fast; first of
+        // all where it barred it. Had the margin held from `t1` on, the
+        // clearance would keep half of it (or the margin less
+        // [`MIN_STEP_MM`]) in between the samples ([`keeps_margin`]):
+        // less than that there, and the check would fail too.
+        let first = self
+            .blocker
+            .get()
+            .filter(|(k, _)| plane.neighbours(i).contains(k));
+        if let Some((k, t)) = first.filter(|&(_, t)| t >= t1) {
+            let c = plane
+                .capsule(i, path.at(t))
+                .clearance(&plane.capsule(k, paths[k].at(t)));
+            if c < (margin_mm / 2.0).min(margin_mm - MIN_STEP_MM) {
+                return false;
+            }
+        }
+        let first = first.map(|(k, _)| k);
         first
             .into_iter()
             .chain(
@@ -356,7 +372,7 @@ impl Shortener<'_> {
                     end_s: end_k,
                     speed_mm_s: self.speed[k],
                 };
-                let ok = keeps_margin(t1, me, them, margin_mm, MIN_STEP_MM, |t| {
+                let lost = first_loss(t1, me, them, margin_mm, MIN_STEP_MM, |t| {
                     let c_i = if t >= end_i {
                         mine_still
                     } else {
@@ -369,10 +385,10 @@ impl Shortener<'_> {
                     };
                     c_i.clearance(&c_k)
                 });
-                if !ok {
-                    self.blocker.set(Some(k));
+                if let Some(t) = lost {
+                    self.blocker.set(Some((k, t)));
                 }
-                ok
+                lost.is_none()
             })
             && plane.fiducials_near(i).iter().all(|&f| {
                 let circle = plane.fiducials[f].circle;
