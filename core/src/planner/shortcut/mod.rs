@@ -28,11 +28,13 @@ mod detour;
 use super::RobotOutcome;
 use super::sampling::{Mover, first_loss, keeps_margin};
 
-/// Passes over the robots, at most: a finish can clear the way for another
-/// that was checked before it. Each stage (the late robots' detours, then
-/// the latest robots' neighbours' too) ends sooner, at a pass that takes
-/// nothing: with 8 and 16 the first stage alone gave nearly the same
-/// plans on 200 bench scenarios (`docs/algorithm.md`).
+/// Passes over the robots in each stage, at most: a finish can clear the
+/// way for another that was checked before it. Each stage (the late
+/// robots' detours, then the latest robots' neighbours' too) ends sooner,
+/// at a pass that takes nothing: with 8 and 16 the first stage alone gave
+/// nearly the same plans on 200 bench scenarios (`docs/algorithm.md`).
+/// Each stage has its own passes: shared, a first stage that used all 16
+/// would leave the second none (`hex:1000` seed 0 used 16).
 const PASSES: usize = 16;
 
 /// Detours are searched for the robots arriving after this fraction of the
@@ -105,7 +107,8 @@ pub(super) fn shorten(
     // pass, 23.2 s without). Taken only after, it only brings robots in
     // sooner.
     let mut widened = false;
-    for _ in 0..PASSES {
+    let mut passes = 0;
+    loop {
         let mut order: Vec<usize> = (0..plane.len())
             .filter(|&i| plane.robots[i].enabled)
             .collect();
@@ -173,11 +176,12 @@ pub(super) fn shorten(
             }
             settled[i] = (version[i] == around[0]).then_some((around, detours));
         }
-        if taken == before {
+        passes += 1;
+        if taken == before || passes == PASSES {
             if widened {
                 break;
             }
-            widened = true;
+            (widened, passes) = (true, 0);
         }
     }
     taken
