@@ -187,12 +187,19 @@ pub(super) fn detour(
         return None;
     }
     let mut frontier = Frontier::default();
-    let estimate = |s: &State| {
-        let raw = f64::from(s.k) * STEP_S + go(s.cell);
+    // The estimated arrival of being at `cell` at step `k` (s), and the
+    // same before it is raised to when the target is free.
+    let estimate = |k: u32, cell: (i32, i32)| {
+        let raw = f64::from(k) * STEP_S + go(cell);
         (raw.max(f64::from(free_from) * STEP_S), raw)
     };
+    // Whether `cell` reached at step `k` or later could still arrive in
+    // time: the estimate grows with the step, so where it does not, no
+    // state of the cell is pushed, and its safe intervals (most of a
+    // search's time) are not worked out.
+    let in_time = |k: u32, cell: (i32, i32)| estimate(k, cell).0 < due;
     let push = |frontier: &mut Frontier, s: State| {
-        let (f, raw) = estimate(&s);
+        let (f, raw) = estimate(s.k, s.cell);
         if f < due {
             frontier.push(s, f, raw);
         }
@@ -205,7 +212,7 @@ pub(super) fn detour(
             ((from.beta - target.beta) / db).round() as i32,
         );
         let to = angles_of(cell);
-        if !in_range(to) {
+        if !in_range(to) || !in_time(k + 1, cell) {
             continue;
         }
         let Some(interval) = cell_of(cell)
@@ -258,7 +265,7 @@ pub(super) fn detour(
                     continue;
                 }
                 let cell = (s.cell.0 + sa, s.cell.1 + sb);
-                if !in_range(angles_of(cell)) {
+                if !in_range(angles_of(cell)) || !in_time(s.k + 1, cell) {
                     continue;
                 }
                 for (interval, &(first, last)) in cell_of(cell).1.iter().enumerate() {
