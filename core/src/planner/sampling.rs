@@ -43,6 +43,14 @@ pub(super) fn keeps_margin(
     first_loss(t0, a, b, margin_mm, min_step_mm, clearance).is_none()
 }
 
+/// The least clearance (mm) that [`keeps_margin`] passing from some time
+/// on proves at every moment from then on: half the margin, or the margin
+/// less `min_step_mm` where that is smaller. A clearance under this at any
+/// moment after the start means the check fails.
+pub(super) fn held_between(margin_mm: f64, min_step_mm: f64) -> f64 {
+    (margin_mm / 2.0).min(margin_mm - min_step_mm)
+}
+
 /// [`keeps_margin`], telling where it fails: the first sample (s) whose
 /// clearance is under `margin_mm`, if any.
 pub(super) fn first_loss(
@@ -91,7 +99,7 @@ mod tests {
         // (3.5 s), and still keeps half of it.
         let lost = first_loss(0.0, m, m, 3.0, 0.0, gap).expect("the margin is lost");
         assert!(
-            lost >= 3.5 && gap(lost) < 3.0 && gap(lost) >= 1.5,
+            lost >= 3.5 && gap(lost) < 3.0 && gap(lost) >= held_between(3.0, 0.0),
             "{lost} s"
         );
         // Once one has stopped, only the other closes the gap.

@@ -26,7 +26,7 @@ use crate::trajectory::{JointPath, RobotTrajectory};
 mod detour;
 
 use super::RobotOutcome;
-use super::sampling::{Mover, first_loss, keeps_margin};
+use super::sampling::{Mover, first_loss, held_between, keeps_margin};
 
 /// Passes over the robots in each stage, at most: a finish can clear the
 /// way for another that was checked before it. Each stage (the late
@@ -337,10 +337,8 @@ impl Shortener<'_> {
         };
         // The robot that barred the last change is the likeliest to bar
         // this one: checked first, a failing change fails fast; first of
-        // all where it barred it. Had the margin held from `t1` on, the
-        // clearance would keep half of it (or the margin less
-        // [`MIN_STEP_MM`]) in between the samples ([`keeps_margin`]):
-        // less than that there, and the check would fail too.
+        // all where it barred it: less than [`held_between`] there, and
+        // the full check would fail too.
         let first = self
             .blocker
             .get()
@@ -349,7 +347,7 @@ impl Shortener<'_> {
             let c = plane
                 .capsule(i, path.at(t))
                 .clearance(&plane.capsule(k, paths[k].at(t)));
-            if c < (margin_mm / 2.0).min(margin_mm - MIN_STEP_MM) {
+            if c < held_between(margin_mm, MIN_STEP_MM) {
                 return false;
             }
         }
