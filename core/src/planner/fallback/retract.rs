@@ -513,9 +513,17 @@ fn detour_deg(plane: &FocalPlane, path: &[JointAngles], aim: f64) -> f64 {
 /// When no robot of `stuck` can retract: a neighbour in `cluster` moves to
 /// a nearby pose (its arms turned by up to 120 and 60 degrees, folded or
 /// not) from where it no longer bars one of them; the nearest such pose
-/// found, `None` if there is none within [`MAKE_WAY_SEARCHES`]. With the
-/// stuck robot it is for. `wide`: poses up to 180 degrees away, and only
-/// for neighbours that are not folded.
+/// whose path goes no long way round ([`PATIENCE_S`]), or else the
+/// quickest to reach of those found within [`MAKE_WAY_SEARCHES`], `None`
+/// if there is none. With the stuck robot it is for. `wide`: poses up to
+/// 180 degrees away, and only for neighbours that are not folded.
+///
+/// Played backwards in a deploy, the move aside is the neighbour's last
+/// move to its target, around the robot it made way for, which stands at
+/// its own target by then: the nearest pose alone took `hex:1000` seed 0's
+/// robot 761 out 60 degrees along a path 9.7 s longer than the straight
+/// turn, and it arrived last, at 49.5 s (43.5 s with this rule, `csa plan
+/// --layout hex:1000 --seed 0 --revisions 0`).
 fn make_way(
     plane: &FocalPlane,
     angles: &[JointAngles],
@@ -531,6 +539,8 @@ fn make_way(
     let offsets = aside_offsets(wide);
     let mut budget = MAKE_WAY_SEARCHES;
     let mut trial = angles.to_vec();
+    // The quickest move aside found so far, taken if none is direct.
+    let mut best: Option<(f64, usize, usize, Vec<JointAngles>)> = None;
     for &i in stuck {
         let arm = plane.capsule(i, angles[i]).segment;
         for &j in plane.neighbours(i) {
@@ -554,7 +564,7 @@ fn make_way(
                     continue;
                 }
                 if budget == 0 {
-                    return None;
+                    return best.map(|(_, i, j, path)| (i, j, path));
                 }
                 budget -= 1;
                 trial[j] = goal;
@@ -564,12 +574,42 @@ fn make_way(
                     continue;
                 }
                 if let Some(path) = search(plane, j, angles, Goal::Exact(goal), margin_mm) {
-                    return Some((i, j, path));
+                    if detour_s(plane, &path) <= PATIENCE_S {
+                        return Some((i, j, path));
+                    }
+                    let s = path_s(plane, &path);
+                    if best.as_ref().is_none_or(|(b, ..)| s < *b) {
+                        best = Some((s, i, j, path));
+                    }
                 }
             }
         }
     }
-    None
+    best.map(|(_, i, j, path)| (i, j, path))
+}
+
+/// A path longer than the straight line between its ends by more than this
+/// (s at full speed) goes a long way round an arm standing still.
+const PATIENCE_S: f64 = 2.0;
+
+/// How long (s) `path` takes at full speed.
+fn path_s(plane: &FocalPlane, path: &[JointAngles]) -> f64 {
+    path.windows(2).map(|w| step_s(plane, w[0], w[1])).sum()
+}
+
+/// How much longer (s) `path` takes at full speed than the straight line
+/// between its ends.
+fn detour_s(plane: &FocalPlane, path: &[JointAngles]) -> f64 {
+    match (path.first(), path.last()) {
+        (Some(&a), Some(&b)) => path_s(plane, path) - step_s(plane, a, b),
+        _ => 0.0,
+    }
+}
+
+/// The time (s) from `a` to `b` at full speed, both joints together.
+fn step_s(plane: &FocalPlane, a: JointAngles, b: JointAngles) -> f64 {
+    let g = &plane.geometry;
+    ((b.alpha - a.alpha).abs() / g.alpha_speed_dps).max((b.beta - a.beta).abs() / g.beta_speed_dps)
 }
 
 /// The moves a neighbour making way tries (degrees, alpha and beta),
