@@ -190,6 +190,14 @@ impl RobotGeometry {
                 .max(self.collision_end_mm.abs())
     }
 
+    /// The time (s) to move from `from` to `to` with both joints at full
+    /// speed (the slower joint sets the pace): a robot's kinematic lower
+    /// bound, and a grid path's time step by step.
+    pub fn move_time_s(&self, from: JointAngles, to: JointAngles) -> f64 {
+        ((to.alpha - from.alpha).abs() / self.alpha_speed_dps)
+            .max((to.beta - from.beta).abs() / self.beta_speed_dps)
+    }
+
     /// Whether every number is finite and physically meaningful; the reason
     /// when not.
     pub fn validate(&self) -> Result<(), String> {

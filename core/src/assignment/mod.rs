@@ -51,7 +51,7 @@ use thiserror::Error;
 use crate::focal_plane::{Configuration, ConfigurationProblem, FocalPlane};
 use crate::kinematics::Pose;
 use crate::reachability::{Reach, ReachOptions, Reachability};
-use crate::robot::{JointAngles, RobotGeometry};
+use crate::robot::JointAngles;
 use crate::targets::Target;
 
 pub use self::repair::{Conflict, GivenUp};
@@ -241,12 +241,6 @@ impl Assignment {
     }
 }
 
-/// The time (s) to move from `from` to `to` with both joints at full speed.
-pub fn effort_s(geometry: &RobotGeometry, from: JointAngles, to: JointAngles) -> f64 {
-    ((to.alpha - from.alpha).abs() / geometry.alpha_speed_dps)
-        .max((to.beta - from.beta).abs() / geometry.beta_speed_dps)
-}
-
 /// One robot's ways to take one target: its reaches (one per branch), the
 /// cheapest first.
 #[derive(Clone, Debug)]
@@ -431,7 +425,7 @@ impl<'a> Problem<'a> {
             for group in reaches.chunk_by(|a, b| a.robot == b.robot) {
                 let i = group[0].robot;
                 let mut reaches = group.to_vec();
-                let cost = |r: &Reach| effort_s(g, start.angles[i], r.angles);
+                let cost = |r: &Reach| g.move_time_s(start.angles[i], r.angles);
                 reaches.sort_by(|a, b| cost(a).total_cmp(&cost(b)));
                 candidates[i].push(Candidate {
                     target: t,
@@ -463,6 +457,8 @@ impl<'a> Problem<'a> {
 
     /// The effort (s) of parking robot `i`.
     pub fn park_effort(&self, i: usize) -> f64 {
-        effort_s(&self.plane.geometry, self.start.angles[i], self.park[i])
+        self.plane
+            .geometry
+            .move_time_s(self.start.angles[i], self.park[i])
     }
 }

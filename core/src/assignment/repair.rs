@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::heuristics::Choice;
-use super::{Park, Problem, RobotAssignment, effort_s};
+use super::{Park, Problem, RobotAssignment};
 use crate::collision::{REST_CLEARANCE_MM, segment_distance};
 use crate::kinematics::Pose;
 use crate::robot::JointAngles;
@@ -465,7 +465,7 @@ pub(crate) fn repair(p: &Problem, choice: Choice) -> Outcome {
             RobotAssignment {
                 target,
                 angles,
-                effort_s: effort_s(&plane.geometry, p.start.angles[i], angles),
+                effort_s: plane.geometry.move_time_s(p.start.angles[i], angles),
             }
         })
         .collect();

@@ -437,10 +437,7 @@ pub fn plan(
         .angles
         .iter()
         .zip(&targets)
-        .map(|(s, t)| {
-            ((t.alpha - s.alpha).abs() / g.alpha_speed_dps)
-                .max((t.beta - s.beta).abs() / g.beta_speed_dps)
-        })
+        .map(|(&s, &t)| g.move_time_s(s, t))
         .fold(0.0, f64::max);
     let arrived = outcomes.iter().filter(|o| o.arrived).count();
     let coordination_time_s = if arrived == plane.len() {

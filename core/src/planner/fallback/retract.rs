@@ -594,22 +594,17 @@ const PATIENCE_S: f64 = 2.0;
 
 /// How long (s) `path` takes at full speed.
 fn path_s(plane: &FocalPlane, path: &[JointAngles]) -> f64 {
-    path.windows(2).map(|w| step_s(plane, w[0], w[1])).sum()
+    let g = &plane.geometry;
+    path.windows(2).map(|w| g.move_time_s(w[0], w[1])).sum()
 }
 
 /// How much longer (s) `path` takes at full speed than the straight line
 /// between its ends.
 fn detour_s(plane: &FocalPlane, path: &[JointAngles]) -> f64 {
     match (path.first(), path.last()) {
-        (Some(&a), Some(&b)) => path_s(plane, path) - step_s(plane, a, b),
+        (Some(&a), Some(&b)) => path_s(plane, path) - plane.geometry.move_time_s(a, b),
         _ => 0.0,
     }
-}
-
-/// The time (s) from `a` to `b` at full speed, both joints together.
-fn step_s(plane: &FocalPlane, a: JointAngles, b: JointAngles) -> f64 {
-    let g = &plane.geometry;
-    ((b.alpha - a.alpha).abs() / g.alpha_speed_dps).max((b.beta - a.beta).abs() / g.beta_speed_dps)
 }
 
 /// The moves a neighbour making way tries (degrees, alpha and beta),

@@ -631,13 +631,7 @@ mod tests {
         let g = &plane.geometry;
         let angles = [JointAngles::new(100.0, 90.0)];
         let time = |cells: &[JointAngles]| -> f64 {
-            cells
-                .windows(2)
-                .map(|w| {
-                    ((w[1].alpha - w[0].alpha).abs() / g.alpha_speed_dps)
-                        .max((w[1].beta - w[0].beta).abs() / g.beta_speed_dps)
-                })
-                .sum()
+            cells.windows(2).map(|w| g.move_time_s(w[0], w[1])).sum()
         };
         let fold_s = 90.0 / g.beta_speed_dps;
         let turned = 90.0 * g.alpha_speed_dps / g.beta_speed_dps;

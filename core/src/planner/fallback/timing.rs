@@ -58,8 +58,7 @@ pub(super) fn timed_move(
     // to look up in every later check.
     let mut pending: Option<(f64, JointAngles, (f64, f64))> = None;
     for &next in &cells[1..] {
-        let dt = ((next.alpha - last.alpha).abs() / g.alpha_speed_dps)
-            .max((next.beta - last.beta).abs() / g.beta_speed_dps);
+        let dt = g.move_time_s(last, next);
         // Steps under 1e-4 s (about 1e-3 degrees, a tenth of the arrival
         // tolerance) are dropped: at a clock of minutes their speed would be
         // at the mercy of rounding.

@@ -443,8 +443,7 @@ mod tests {
             alpha: joint(&[(0.0, out1.alpha), (45.0, away1.alpha)]),
             beta: joint(&[(0.0, out1.beta)]),
         };
-        let go = ((target.alpha - start0.alpha).abs() / g.alpha_speed_dps)
-            .max((target.beta - start0.beta).abs() / g.beta_speed_dps);
+        let go = g.move_time_s(start0, target);
         let robot0 = RobotTrajectory {
             robot: plane.robots[0].id,
             alpha: joint(&[
