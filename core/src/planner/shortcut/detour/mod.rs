@@ -153,10 +153,7 @@ pub(super) fn detour(
     };
     let in_range =
         |a: JointAngles| g.alpha_range.contains(a.alpha) && g.beta_range.contains(a.beta);
-    // Time at full speed between two poses (s); from a cell to the target.
-    let go_between = |a: JointAngles, b: JointAngles| {
-        ((a.alpha - b.alpha).abs() / va).max((a.beta - b.beta).abs() / vb)
-    };
+    // Time at full speed from a cell to the target (s).
     let go = |c: (i32, i32)| (f64::from(c.0.abs()) * da / va).max(f64::from(c.1.abs()) * db / vb);
     let start = own.at(0.0);
     let mut cells: FxHashMap<(i32, i32), Cell> = FxHashMap::default();
@@ -167,7 +164,7 @@ pub(super) fn detour(
                 // Only the steps it could be reached in from the start at
                 // full speed, and could still arrive from before `due`.
                 let a = angles_of(c);
-                let from = (go_between(start, a) / STEP_S - 1e-9).floor().max(0.0) as u32;
+                let from = (g.move_time_s(start, a) / STEP_S - 1e-9).floor().max(0.0) as u32;
                 let last = if c == (0, 0) {
                     steps
                 } else {
