@@ -250,6 +250,22 @@ mod tests {
 
     use super::*;
 
+    /// The slower joint sets the pace, whichever way each one turns.
+    #[test]
+    fn a_move_takes_its_slower_joint_s_time() {
+        let g = RobotGeometry {
+            beta_speed_dps: 6.0,
+            ..RobotGeometry::paper_bench()
+        };
+        let (a, b) = (JointAngles::new(100.0, 90.0), JointAngles::new(40.0, 120.0));
+        assert_eq!(g.move_time_s(a, b), 5.0);
+        assert_eq!(g.move_time_s(b, a), 5.0);
+        assert_eq!(g.move_time_s(a, JointAngles::new(40.0, 90.0)), 5.0);
+        assert_eq!(g.move_time_s(a, JointAngles::new(100.0, 120.0)), 5.0);
+        assert_eq!(g.move_time_s(a, JointAngles::new(106.0, 120.0)), 5.0);
+        assert_eq!(g.move_time_s(a, a), 0.0);
+    }
+
     #[test]
     fn bench_annulus_matches_the_paper() {
         let g = RobotGeometry::paper_bench();

@@ -736,6 +736,30 @@ mod tests {
     use super::*;
     use rand::RngExt;
 
+    /// A path out and back is as long as its two legs, and goes round by
+    /// all of it; a straight one by nothing.
+    #[test]
+    fn a_path_out_and_back_goes_round_by_its_whole_length() {
+        let plane = FocalPlane::new(
+            &crate::layout::Layout::hex(1, 22.4),
+            crate::robot::RobotGeometry::paper_bench(),
+        );
+        let line = |from: f64, to: f64| -> Vec<JointAngles> {
+            let n = (to - from).abs() as usize;
+            (0..=n)
+                .map(|k| JointAngles::new(from + (to - from) * k as f64 / n as f64, 90.0))
+                .collect()
+        };
+        let straight = line(100.0, 160.0);
+        assert!((path_s(&plane, &straight) - 5.0).abs() < 1e-9);
+        assert!(detour_s(&plane, &straight).abs() < 1e-9);
+        let mut round = line(100.0, 160.0);
+        round.extend(line(160.0, 130.0).into_iter().skip(1));
+        assert!((path_s(&plane, &round) - 7.5).abs() < 1e-9);
+        assert!((detour_s(&plane, &round) - 5.0).abs() < 1e-9);
+        assert!(detour_s(&plane, &round) > PATIENCE_S);
+    }
+
     /// Two copies of one dead end far apart on a plane (two unfolded arms,
     /// each reaching into the other's fold disc, among folded robots)
     /// retract in as many waves as one alone: each is resolved where it is
