@@ -541,7 +541,7 @@ fn make_way(
     let mut trial = angles.to_vec();
     // The quickest move aside found so far, taken if none is direct.
     let mut best: Option<(f64, usize, usize, Vec<JointAngles>)> = None;
-    for &i in stuck {
+    'search: for &i in stuck {
         let arm = plane.capsule(i, angles[i]).segment;
         for &j in plane.neighbours(i) {
             if !cluster[j]
@@ -564,7 +564,7 @@ fn make_way(
                     continue;
                 }
                 if budget == 0 {
-                    return best.map(|(_, i, j, path)| (i, j, path));
+                    break 'search;
                 }
                 budget -= 1;
                 trial[j] = goal;
