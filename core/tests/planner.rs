@@ -192,14 +192,16 @@ fn without_the_fallback_the_field_alone_is_reported() {
 
 #[test]
 fn when_the_fallback_would_refold_most_robots_it_starts_from_the_start() {
-    // Bench seed 1: the field leaves robots short all over the bench, so
-    // the fallback's clusters hold every robot. Planned from the start
-    // configuration (the field's motion dropped), the coordination is
-    // shorter than folding everything away again from where the field
-    // stopped.
-    let restart = bench_plan(1, &CapfParams::default());
+    // Bench seed 4: the field leaves robots short all over the bench, so
+    // the fallback's clusters hold at least half the robots. Planned from
+    // the start configuration (the field's motion dropped), the
+    // coordination is shorter than folding everything away again from
+    // where the field stopped. (Not on every seed: on 200 bench scenarios
+    // from the start was sooner in 133 and later in 46, seed 1 among
+    // those since the latest robot may lead, `docs/algorithm.md`.)
+    let restart = bench_plan(4, &CapfParams::default());
     let resumed = bench_plan(
-        1,
+        4,
         &CapfParams {
             fallback_from_start: false,
             ..CapfParams::default()

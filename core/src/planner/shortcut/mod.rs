@@ -24,6 +24,7 @@ use crate::robot::JointAngles;
 use crate::trajectory::{JointPath, RobotTrajectory};
 
 mod detour;
+mod lead;
 
 use super::RobotOutcome;
 use super::sampling::{Mover, first_loss, held_between, keeps_margin};
@@ -49,6 +50,9 @@ const DETOUR_FROM: f64 = 0.8;
 /// neighbours of every late robot ([`DETOUR_FROM`]), for less planning
 /// (`docs/algorithm.md`).
 const CLEAR_FOR: f64 = 0.95;
+
+/// Leads ([`lead`]) taken at most, each followed by passes until quiet.
+const LEADS: usize = 8;
 
 /// A finish is taken only if it saves at least this much time (s).
 const MIN_GAIN_S: f64 = 0.01;
@@ -108,81 +112,115 @@ pub(super) fn shorten(
     // sooner.
     let mut widened = false;
     let mut passes = 0;
-    loop {
-        let mut order: Vec<usize> = (0..plane.len())
-            .filter(|&i| plane.robots[i].enabled)
-            .collect();
-        let due = |o: &RobotOutcome| {
-            if o.arrived {
-                o.arrival_s
-            } else {
-                f64::INFINITY
-            }
-        };
-        order.sort_by(|&a, &b| due(&outcomes[b]).total_cmp(&due(&outcomes[a])));
-        let before = taken;
-        let makespan = outcomes
-            .iter()
-            .map(due)
-            .filter(|t| t.is_finite())
-            .fold(0.0, f64::max);
-        // Read only once widened.
-        let latest: Vec<bool> = if widened {
-            outcomes
-                .iter()
-                .map(|o| due(o) >= CLEAR_FOR * makespan)
-                .collect()
-        } else {
-            Vec::new()
-        };
-        let may_detour = |i: usize, o: &RobotOutcome| {
-            due(o) >= DETOUR_FROM * makespan
-                || (widened && plane.neighbours(i).iter().any(|&k| latest[k]))
-        };
-        for i in order {
-            let o = &mut outcomes[i];
-            let detours = may_detour(i, o);
-            let around = versions_around(&version, i);
-            if settled[i]
-                .as_ref()
-                .is_some_and(|(seen, detoured)| *seen == around && (*detoured || !detours))
-            {
-                continue;
-            }
-            while let Some((path, wait_end, cut)) = s.pull_in(paths, i) {
-                s.speed[i] = speed_of(plane, &path);
-                paths[i] = path;
-                version[i] += 1;
-                if o.arrival_s >= wait_end {
-                    o.arrival_s -= cut;
+    let mut leads = 0;
+    'lead: loop {
+        loop {
+            let mut order: Vec<usize> = (0..plane.len())
+                .filter(|&i| plane.robots[i].enabled)
+                .collect();
+            let due = |o: &RobotOutcome| {
+                if o.arrived {
+                    o.arrival_s
+                } else {
+                    f64::INFINITY
                 }
-                taken += 1;
+            };
+            order.sort_by(|&a, &b| due(&outcomes[b]).total_cmp(&due(&outcomes[a])));
+            let before = taken;
+            let makespan = outcomes
+                .iter()
+                .map(due)
+                .filter(|t| t.is_finite())
+                .fold(0.0, f64::max);
+            // Read only once widened.
+            let latest: Vec<bool> = if widened {
+                outcomes
+                    .iter()
+                    .map(|o| due(o) >= CLEAR_FOR * makespan)
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            let may_detour = |i: usize, o: &RobotOutcome| {
+                due(o) >= DETOUR_FROM * makespan
+                    || (widened && plane.neighbours(i).iter().any(|&k| latest[k]))
+            };
+            for i in order {
+                let o = &mut outcomes[i];
+                let detours = may_detour(i, o);
+                let around = versions_around(&version, i);
+                if settled[i]
+                    .as_ref()
+                    .is_some_and(|(seen, detoured)| *seen == around && (*detoured || !detours))
+                {
+                    continue;
+                }
+                while let Some((path, wait_end, cut)) = s.pull_in(paths, i) {
+                    s.speed[i] = speed_of(plane, &path);
+                    paths[i] = path;
+                    version[i] += 1;
+                    if o.arrival_s >= wait_end {
+                        o.arrival_s -= cut;
+                    }
+                    taken += 1;
+                }
+                // After the waits pulled in: they may bring the arrival earlier.
+                let detours = may_detour(i, o);
+                let changed = s.finish(paths, i, targets[i], due(o)).or_else(|| {
+                    detours
+                        .then(|| s.detour(paths, i, targets[i], due(o)))
+                        .flatten()
+                });
+                if let Some((path, arrival)) = changed {
+                    s.speed[i] = speed_of(plane, &path);
+                    paths[i] = path;
+                    version[i] += 1;
+                    o.arrived = true;
+                    o.arrival_s = arrival;
+                    o.reason = None;
+                    taken += 1;
+                }
+                settled[i] = (version[i] == around[0]).then_some((around, detours));
             }
-            // After the waits pulled in: they may bring the arrival earlier.
-            let detours = may_detour(i, o);
-            let changed = s.finish(paths, i, targets[i], due(o)).or_else(|| {
-                detours
-                    .then(|| s.detour(paths, i, targets[i], due(o)))
-                    .flatten()
-            });
-            if let Some((path, arrival)) = changed {
-                s.speed[i] = speed_of(plane, &path);
-                paths[i] = path;
-                version[i] += 1;
-                o.arrived = true;
-                o.arrival_s = arrival;
-                o.reason = None;
-                taken += 1;
+            passes += 1;
+            if taken == before || passes == PASSES {
+                if widened {
+                    break;
+                }
+                (widened, passes) = (true, 0);
             }
-            settled[i] = (version[i] == around[0]).then_some((around, detours));
         }
-        passes += 1;
-        if taken == before || passes == PASSES {
-            if widened {
-                break;
-            }
-            (widened, passes) = (true, 0);
+        // Quiet: the latest robot may lead ([`lead`]), and the passes run
+        // again over what it changed.
+        if leads == LEADS
+            || outcomes
+                .iter()
+                .zip(&plane.robots)
+                .any(|(o, r)| r.enabled && !o.arrived)
+        {
+            break 'lead;
         }
+        let Some(l) = (0..plane.len())
+            .filter(|&i| plane.robots[i].enabled)
+            .max_by(|&a, &b| outcomes[a].arrival_s.total_cmp(&outcomes[b].arrival_s))
+        else {
+            break 'lead;
+        };
+        let Some(changes) = s.lead(paths, outcomes, targets, l) else {
+            break 'lead;
+        };
+        for (c, path, arrival) in changes {
+            s.speed[c] = speed_of(plane, &path);
+            paths[c] = path;
+            version[c] += 1;
+            let o = &mut outcomes[c];
+            o.arrived = true;
+            o.arrival_s = arrival;
+            o.reason = None;
+            taken += 1;
+        }
+        leads += 1;
+        passes = 0;
     }
     taken
 }
@@ -314,8 +352,9 @@ impl Shortener<'_> {
             paths,
             speed: &self.speed,
             margin_mm: self.margin_mm,
+            ghosts: &[],
         };
-        let (path, leave) = detour::detour(&others, i, target, due - MIN_GAIN_S)?;
+        let (path, leave) = detour::detour(&others, i, target, due - MIN_GAIN_S, f64::INFINITY)?;
         let arrival = path.end_s();
         (arrival < due - MIN_GAIN_S && self.clear(paths, i, &path, leave))
             .then_some((path, arrival))
@@ -362,31 +401,7 @@ impl Shortener<'_> {
                     .filter(|&k| Some(k) != first),
             )
             .all(|k| {
-                let end_k = paths[k].end_s();
-                let (mine, theirs) = (Cursor::new(path), Cursor::new(&paths[k]));
-                // Past the end of its path a robot stands still: its
-                // capsule once (the same bits as every time).
-                let (mine_still, theirs_still) = (
-                    plane.capsule(i, path.at(end_i)),
-                    plane.capsule(k, paths[k].at(end_k)),
-                );
-                let them = Mover {
-                    end_s: end_k,
-                    speed_mm_s: self.speed[k],
-                };
-                let lost = first_loss(t1, me, them, margin_mm, MIN_STEP_MM, |t| {
-                    let c_i = if t >= end_i {
-                        mine_still
-                    } else {
-                        plane.capsule(i, mine.at(t))
-                    };
-                    let c_k = if t >= end_k {
-                        theirs_still
-                    } else {
-                        plane.capsule(k, theirs.at(t))
-                    };
-                    c_i.clearance(&c_k)
-                });
+                let lost = self.loss_with(paths, i, path, t1, k);
                 if let Some(t) = lost {
                     self.blocker.set(Some((k, t)));
                 }
@@ -399,6 +414,50 @@ impl Shortener<'_> {
                     plane.capsule(i, mine.at(t)).clearance_to_circle(&circle)
                 })
             })
+    }
+
+    /// The first time (s) from `t1` on that robot `i` on `path` comes
+    /// closer than the margin to neighbour `k` on its path, if it does
+    /// (sampled as in [`Self::clear`]).
+    fn loss_with(
+        &self,
+        paths: &[RobotTrajectory],
+        i: usize,
+        path: &RobotTrajectory,
+        t1: f64,
+        k: usize,
+    ) -> Option<f64> {
+        let plane = self.plane;
+        let end_i = path.end_s();
+        let me = Mover {
+            end_s: end_i,
+            speed_mm_s: speed_of(plane, path),
+        };
+        let end_k = paths[k].end_s();
+        let (mine, theirs) = (Cursor::new(path), Cursor::new(&paths[k]));
+        // Past the end of its path a robot stands still: its capsule once
+        // (the same bits as every time).
+        let (mine_still, theirs_still) = (
+            plane.capsule(i, path.at(end_i)),
+            plane.capsule(k, paths[k].at(end_k)),
+        );
+        let them = Mover {
+            end_s: end_k,
+            speed_mm_s: self.speed[k],
+        };
+        first_loss(t1, me, them, self.margin_mm, MIN_STEP_MM, |t| {
+            let c_i = if t >= end_i {
+                mine_still
+            } else {
+                plane.capsule(i, mine.at(t))
+            };
+            let c_k = if t >= end_k {
+                theirs_still
+            } else {
+                plane.capsule(k, theirs.at(t))
+            };
+            c_i.clearance(&c_k)
+        })
     }
 }
 
@@ -564,12 +623,17 @@ mod tests {
     use crate::trajectory::Trajectory;
     use crate::verify::{VerifyOptions, verify};
 
-    const MARGIN_MM: f64 = 0.1;
+    pub(super) const MARGIN_MM: f64 = 0.1;
 
     /// A path through `stops` (angles), each joint at full speed from one
     /// to the next, both joints starting together, from `t0` (s); the
     /// first stop held from 0.
-    fn through(plane: &FocalPlane, i: usize, stops: &[JointAngles], t0: f64) -> RobotTrajectory {
+    pub(super) fn through(
+        plane: &FocalPlane,
+        i: usize,
+        stops: &[JointAngles],
+        t0: f64,
+    ) -> RobotTrajectory {
         let g = &plane.geometry;
         let mut alpha = vec![(0.0, stops[0].alpha)];
         let mut beta = vec![(0.0, stops[0].beta)];
@@ -599,7 +663,7 @@ mod tests {
         }
     }
 
-    fn arrived(path: &RobotTrajectory) -> RobotOutcome {
+    pub(super) fn arrived(path: &RobotTrajectory) -> RobotOutcome {
         RobotOutcome {
             robot: path.robot,
             arrived: true,
@@ -612,7 +676,7 @@ mod tests {
     }
 
     /// Two robots a pitch apart; robot 1 folded.
-    fn two() -> (FocalPlane, JointAngles, JointAngles) {
+    pub(super) fn two() -> (FocalPlane, JointAngles, JointAngles) {
         let plane = FocalPlane::new(&Layout::hex(2, 22.4), RobotGeometry::paper_bench());
         assert_eq!(plane.neighbours(0), &[1]);
         // Robot 0 from folded to its arm stretched out at 60 degrees, away
@@ -620,7 +684,7 @@ mod tests {
         (plane, JointAngles::FOLDED, JointAngles::new(60.0, 0.0))
     }
 
-    fn verified(plane: &FocalPlane, paths: &[RobotTrajectory]) -> f64 {
+    pub(super) fn verified(plane: &FocalPlane, paths: &[RobotTrajectory]) -> f64 {
         let start = Configuration {
             angles: paths.iter().map(|p| p.at(0.0)).collect(),
         };

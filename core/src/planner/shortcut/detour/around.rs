@@ -48,7 +48,8 @@ impl Standing {
 pub(super) struct Around<'a> {
     w: &'a Others<'a>,
     i: usize,
-    nbrs: &'a [usize],
+    /// Its neighbours but the ghosts ([`Others::ghosts`]).
+    nbrs: Vec<usize>,
     /// Neighbour j at step k: `stand[k * nbrs.len() + j]`.
     stand: Vec<Standing>,
     /// The last step: every neighbour stands for good from there on.
@@ -73,7 +74,12 @@ impl<'a> Around<'a> {
     pub(super) fn new(w: &'a Others<'a>, i: usize, horizon: u32) -> Self {
         let plane = w.plane;
         let g = &plane.geometry;
-        let nbrs = plane.neighbours(i);
+        let nbrs: Vec<usize> = plane
+            .neighbours(i)
+            .iter()
+            .copied()
+            .filter(|n| !w.ghosts.contains(n))
+            .collect();
         let moving_until: Vec<f64> = nbrs.iter().map(|&n| w.paths[n].end_s()).collect();
         let last_end = moving_until.iter().copied().fold(0.0, f64::max);
         let steps = ((last_end / STEP_S).ceil() as u32).max(horizon) + 1;

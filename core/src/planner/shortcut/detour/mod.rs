@@ -60,6 +60,9 @@ pub(super) struct Others<'a> {
     pub speed: &'a [f64],
     /// Clearance to keep (mm).
     pub margin_mm: f64,
+    /// Robots the search does not see: neighbours that will be replanned
+    /// around the path found ([`super::lead`]).
+    pub ghosts: &'a [usize],
 }
 
 /// A search state: a lattice cell (steps from the target in alpha and
@@ -131,12 +134,14 @@ impl PartialOrd for Open {
 /// everyone else on their paths, if it arrives before `due` (s): the path
 /// and when it leaves the old one (s). A lattice of full-speed steps of
 /// each joint (eight moves), searched by safe intervals; the robot may
-/// leave its own path at any step.
+/// leave its own path at any step before `leave_by` (s): its own path is
+/// taken to keep clear until then.
 pub(super) fn detour(
     w: &Others,
     i: usize,
     target: JointAngles,
     due: f64,
+    leave_by: f64,
 ) -> Option<(RobotTrajectory, f64)> {
     let g = &w.plane.geometry;
     let own = &w.paths[i];
@@ -201,7 +206,7 @@ pub(super) fn detour(
             frontier.push(s, f, raw);
         }
     };
-    let own_end = own.end_s().min(due);
+    let own_end = own.end_s().min(due).min(leave_by);
     for k in 0..((own_end / STEP_S) as u32) {
         let from = own.at(f64::from(k) * STEP_S);
         let cell = (
@@ -464,6 +469,7 @@ mod tests {
             paths: &paths,
             speed: &speed,
             margin_mm: MARGIN_MM,
+            ghosts: &[],
         };
         let due = paths[0].end_s();
         let start = Configuration {
@@ -480,7 +486,7 @@ mod tests {
             report.min_clearance_mm
         };
         verified(paths.clone());
-        let (path, leave) = detour(&others, 0, target, due).expect("a detour");
+        let (path, leave) = detour(&others, 0, target, due, f64::INFINITY).expect("a detour");
         let arrival = path.end_s();
         // When robot 1 has cleared robot 0's target for good.
         let on_target = plane.capsule(0, target);
@@ -529,7 +535,8 @@ mod tests {
             paths: &paths,
             speed: &speed,
             margin_mm: MARGIN_MM,
+            ghosts: &[],
         };
-        assert!(detour(&others, 0, target, 60.0).is_none());
+        assert!(detour(&others, 0, target, 60.0, f64::INFINITY).is_none());
     }
 }

@@ -1,0 +1,236 @@
+//! Beyond the paper: **the latest robot leads**. A detour is a best
+//! response: the robot's fastest path with every other robot on its path.
+//! Where the latest robot's neighbours' paths leave it no sooner way (on
+//! `hex:1000` seed 14 a neighbour turning 332 degrees of first arm held the
+//! last robot 34 s), it may still come sooner if they make room: its detour
+//! is searched as if its movable neighbours were not there, and then each
+//! neighbour that path would come too close to searches its own around it
+//! (and around the ones replanned before it), leaving its path before they
+//! would meet. Taken only when every one of them is found, all arrive
+//! before the latest robot did, and each changed path keeps the margin
+//! from everything over the whole plan; otherwise nothing changes.
+
+use std::cell::Cell;
+
+use crate::robot::JointAngles;
+use crate::trajectory::RobotTrajectory;
+
+use super::super::RobotOutcome;
+use super::{MIN_GAIN_S, Shortener, detour, speed_of};
+
+/// A lead's changes: each robot's new path and arrival (s).
+pub(super) type Changes = Vec<(usize, RobotTrajectory, f64)>;
+
+impl Shortener<'_> {
+    /// Robot `l` leads (module docs): the changes, if every robot they
+    /// touch arrives at least [`MIN_GAIN_S`] before `l` does now.
+    pub(super) fn lead(
+        &self,
+        paths: &[RobotTrajectory],
+        outcomes: &[RobotOutcome],
+        targets: &[JointAngles],
+        l: usize,
+    ) -> Option<Changes> {
+        let plane = self.plane;
+        if !outcomes[l].arrived || !outcomes[l].arrival_s.is_finite() {
+            return None;
+        }
+        let due = outcomes[l].arrival_s - MIN_GAIN_S;
+        // Disabled robots stand for good: they stay in view.
+        let movable: Vec<usize> = plane
+            .neighbours(l)
+            .iter()
+            .copied()
+            .filter(|&k| plane.robots[k].enabled)
+            .collect();
+        // The neighbours in the way of its fastest path among the rest,
+        // the soonest met first: all of them make room, or else each one
+        // alone.
+        let mut trial = Replan::new(self, paths, targets, due);
+        let path = trial.search(l, &movable, f64::INFINITY)?;
+        trial.set(l, path);
+        let touched = trial.touched_by(l, &movable);
+        std::iter::once(touched.clone())
+            .chain(
+                (touched.len() > 1)
+                    .then(|| touched.iter().map(|&j| vec![j]))
+                    .into_iter()
+                    .flatten(),
+            )
+            .find_map(|ghosts| Replan::new(self, paths, targets, due).lead(l, &ghosts))
+    }
+}
+
+/// A trial of changes: the plan's paths with some replaced, and their
+/// speeds, checked as the shortener checks.
+struct Replan<'s, 'p> {
+    s: Shortener<'p>,
+    paths: Vec<RobotTrajectory>,
+    targets: &'s [JointAngles],
+    due: f64,
+    changed: Vec<usize>,
+}
+
+impl<'s, 'p> Replan<'s, 'p> {
+    fn new(
+        s: &Shortener<'p>,
+        paths: &[RobotTrajectory],
+        targets: &'s [JointAngles],
+        due: f64,
+    ) -> Self {
+        Self {
+            s: Shortener {
+                speed: s.speed.clone(),
+                blocker: Cell::new(None),
+                ..*s
+            },
+            paths: paths.to_vec(),
+            targets,
+            due,
+            changed: Vec::new(),
+        }
+    }
+
+    /// Robot `i`'s detour arriving before the due time, not seeing
+    /// `ghosts`, leaving its path before `leave_by` (s).
+    fn search(&self, i: usize, ghosts: &[usize], leave_by: f64) -> Option<RobotTrajectory> {
+        let others = detour::Others {
+            plane: self.s.plane,
+            paths: &self.paths,
+            speed: &self.s.speed,
+            margin_mm: self.s.margin_mm,
+            ghosts,
+        };
+        detour::detour(&others, i, self.targets[i], self.due, leave_by).map(|(path, _)| path)
+    }
+
+    fn set(&mut self, i: usize, path: RobotTrajectory) {
+        self.s.speed[i] = speed_of(self.s.plane, &path);
+        self.paths[i] = path;
+        self.changed.push(i);
+    }
+
+    /// Of `among`, the robots that robot `l` on its path comes too close
+    /// to, the soonest met first.
+    fn touched_by(&self, l: usize, among: &[usize]) -> Vec<usize> {
+        let mut touched: Vec<(f64, usize)> = among
+            .iter()
+            .filter_map(|&j| {
+                self.s
+                    .loss_with(&self.paths, j, &self.paths[j], 0.0, l)
+                    .map(|t| (t, j))
+            })
+            .collect();
+        touched.sort_by(|a, b| a.0.total_cmp(&b.0));
+        touched.into_iter().map(|(_, j)| j).collect()
+    }
+
+    /// Robot `l` detours as if `ghosts` were not there, and each of them
+    /// it comes too close to detours around it: each keeps clear of the
+    /// ones before it and of those still on their paths, so one pass
+    /// leaves no conflict.
+    fn lead(mut self, l: usize, ghosts: &[usize]) -> Option<Changes> {
+        let plane = self.s.plane;
+        let path = self.search(l, ghosts, f64::INFINITY)?;
+        self.set(l, path);
+        for j in self.touched_by(l, ghosts) {
+            // It leaves its path before it first comes too close to
+            // anyone: the lead, or a robot replanned before it.
+            let leave_by = plane
+                .neighbours(j)
+                .iter()
+                .filter_map(|&k| self.s.loss_with(&self.paths, j, &self.paths[j], 0.0, k))
+                .fold(f64::INFINITY, f64::min);
+            if leave_by.is_infinite() {
+                continue;
+            }
+            let path = self.search(j, &[], leave_by)?;
+            self.set(j, path);
+        }
+        let keeps = self.changed.iter().all(|&c| {
+            self.paths[c].end_s() < self.due && self.s.clear(&self.paths, c, &self.paths[c], 0.0)
+        });
+        keeps.then(|| {
+            self.changed
+                .iter()
+                .map(|&c| (c, self.paths[c].clone(), self.paths[c].end_s()))
+                .collect()
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    use super::super::tests::{MARGIN_MM, arrived, through, two, verified};
+    use super::*;
+    use crate::focal_plane::FocalPlane;
+
+    /// Robot 1 reaches over robot 0's target (both tips at one point) for
+    /// 20 s and then folds; robot 0 waits for it to fold and deploys
+    /// (`two`). With robot 1 on that path robot 0 can come no sooner; when
+    /// robot 0 leads, robot 1 folds out of its way at once.
+    fn held() -> (FocalPlane, Vec<RobotTrajectory>, [JointAngles; 2]) {
+        let (plane, start, target) = two();
+        let out = JointAngles::new(120.0, 0.0);
+        let theirs = through(&plane, 1, &[out, JointAngles::FOLDED], 20.0);
+        let folded_s = theirs.end_s();
+        let paths = vec![through(&plane, 0, &[start, target], folded_s), theirs];
+        verified(&plane, &paths);
+        (plane, paths, [target, JointAngles::FOLDED])
+    }
+
+    fn shortener<'p>(plane: &'p FocalPlane, paths: &[RobotTrajectory]) -> Shortener<'p> {
+        Shortener {
+            plane,
+            speed: paths.iter().map(|p| speed_of(plane, p)).collect(),
+            margin_mm: MARGIN_MM,
+            step_s: 0.25,
+            blocker: Cell::new(None),
+        }
+    }
+
+    #[test]
+    fn the_latest_robot_leads_and_its_neighbour_makes_room() {
+        let (plane, paths, targets) = held();
+        let outcomes: Vec<RobotOutcome> = paths.iter().map(arrived).collect();
+        let due = outcomes[0].arrival_s;
+        let s = shortener(&plane, &paths);
+        // Its best response alone is no sooner than robot 1 leaves.
+        assert!(
+            s.detour(&paths, 0, targets[0], due)
+                .is_none_or(|(_, t)| t > 20.0)
+        );
+        let changes = s.lead(&paths, &outcomes, &targets, 0).expect("a lead");
+        let mut led = paths.clone();
+        for (c, path, arrival) in &changes {
+            assert!(
+                *arrival < due - MIN_GAIN_S,
+                "robot {c}: {arrival} s of {due} s"
+            );
+            assert_eq!(path.at(f64::INFINITY), targets[*c]);
+            assert_eq!(path.at(0.0), paths[*c].at(0.0));
+            led[*c] = path.clone();
+        }
+        let robots: Vec<usize> = changes.iter().map(|c| c.0).collect();
+        assert_eq!(robots, [0, 1]);
+        assert!(changes[0].2 < 20.0, "robot 0 arrives at {} s", changes[0].2);
+        assert!(verified(&plane, &led) >= MARGIN_MM - super::super::MIN_STEP_MM);
+    }
+
+    #[test]
+    fn a_disabled_neighbour_does_not_make_room() {
+        let (mut plane, paths, targets) = held();
+        // Robot 1 stands reaching over robot 0's target for good.
+        plane.robots[1].enabled = false;
+        let paths = vec![
+            paths[0].clone(),
+            through(&plane, 1, &[paths[1].at(0.0)], 0.0),
+        ];
+        let outcomes: Vec<RobotOutcome> = paths.iter().map(arrived).collect();
+        let s = shortener(&plane, &paths);
+        assert!(s.lead(&paths, &outcomes, &targets, 0).is_none());
+    }
+}
