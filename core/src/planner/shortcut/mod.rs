@@ -10,7 +10,9 @@
 //!
 //! Where no straight finish keeps clear, a robot among the last to arrive
 //! may take a **detour in space and time** ([`detour`]): its fastest path
-//! through joint space and time with everyone else on their paths.
+//! through joint space and time with everyone else on their paths. Where
+//! even that finds nothing sooner, the latest robot may **lead**
+//! ([`lead`]): its neighbours make room for it.
 //!
 //! Why: the fallback's robots fold, turn and deploy in waves, and the
 //! field's detours and holds add time; a robot whose way is clear by the
