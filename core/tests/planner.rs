@@ -430,3 +430,22 @@ fn neighbours_detour_after_the_last_to_arrive_and_never_before() {
         assert!(t < within_s, "seed {seed}: {t} s");
     }
 }
+
+/// Where its neighbours' paths leave the latest robot no sooner way, it
+/// leads: they make room for it, and a neighbour that cannot may lead in
+/// turn (bench seeds 18 and 69: 30.4 s and 33.0 s before the lead, 17.3 s
+/// and 19.8 s with it; seed 95: 34.7 s with the lead, 26.8 s once a
+/// neighbour making room may lead in turn; `docs/algorithm.md`).
+#[test]
+fn the_latest_robot_leads_and_its_neighbours_make_room() {
+    for (seed, within_s) in [(18, 25.0), (69, 25.0), (95, 30.0)] {
+        let p = bench_plan(seed, &CapfParams::default());
+        assert!(p.outcome.complete && p.verification.ok, "seed {seed}");
+        let t = p.outcome.coordination_time_s;
+        println!(
+            "seed {seed}: {t:.2} s, lower bound {:.2} s",
+            p.outcome.lower_bound_s
+        );
+        assert!(t < within_s, "seed {seed}: {t} s");
+    }
+}

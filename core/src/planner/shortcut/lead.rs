@@ -18,6 +18,10 @@ use crate::trajectory::RobotTrajectory;
 use super::super::RobotOutcome;
 use super::{MIN_GAIN_S, Shortener, detour, speed_of};
 
+/// How many times over a robot making room may lead in turn
+/// ([`Replan::make_room`]).
+const FOLLOWS: usize = 1;
+
 /// A lead's changes: each robot's new path and arrival (s).
 pub(super) type Changes = Vec<(usize, RobotTrajectory, f64)>;
 
@@ -110,6 +114,57 @@ impl<'s, 'p> Replan<'s, 'p> {
         self.changed.push(i);
     }
 
+    /// This trial as it stands, to try more changes on.
+    fn fork(&self) -> Self {
+        Self {
+            changed: self.changed.clone(),
+            ..Self::new(&self.s, &self.paths, self.targets, self.due)
+        }
+    }
+
+    /// Robot `j` makes room for the robots changed before it: a detour
+    /// around everyone as they now are, leaving its path before it first
+    /// comes too close to one of them; failing that, `depth` more times,
+    /// it leads in turn among the robots not yet changed (blind to the
+    /// ones its fastest such path touches, which then make room for it).
+    fn make_room(&mut self, j: usize, depth: usize) -> Option<()> {
+        let plane = self.s.plane;
+        let leave_by = plane
+            .neighbours(j)
+            .iter()
+            .filter_map(|&k| self.s.loss_with(&self.paths, j, &self.paths[j], 0.0, k))
+            .fold(f64::INFINITY, f64::min);
+        if leave_by.is_infinite() {
+            return Some(());
+        }
+        if let Some(path) = self.search(j, &[], leave_by) {
+            self.set(j, path);
+            return Some(());
+        }
+        if depth == 0 {
+            return None;
+        }
+        let movable: Vec<usize> = plane
+            .neighbours(j)
+            .iter()
+            .copied()
+            .filter(|&k| plane.robots[k].enabled && !self.changed.contains(&k))
+            .collect();
+        let mut next = self.fork();
+        let free = next.search(j, &movable, leave_by)?;
+        next.s.speed[j] = speed_of(plane, &free);
+        next.paths[j] = free;
+        let touched = next.touched_by(j, &movable);
+        let mut next = self.fork();
+        let path = next.search(j, &touched, leave_by)?;
+        next.set(j, path);
+        for k in next.touched_by(j, &touched) {
+            next.make_room(k, depth - 1)?;
+        }
+        *self = next;
+        Some(())
+    }
+
     /// Of `among`, the robots that robot `l` on its path comes too close
     /// to, the soonest met first.
     fn touched_by(&self, l: usize, among: &[usize]) -> Vec<usize> {
@@ -126,26 +181,14 @@ impl<'s, 'p> Replan<'s, 'p> {
     }
 
     /// Robot `l` detours as if `ghosts` were not there, and each of them
-    /// it comes too close to detours around it: each keeps clear of the
-    /// ones before it and of those still on their paths, so one pass
-    /// leaves no conflict.
+    /// it comes too close to makes room ([`Self::make_room`]): each keeps
+    /// clear of the ones before it and of those still on their paths, so
+    /// one pass leaves no conflict.
     fn lead(mut self, l: usize, ghosts: &[usize]) -> Option<Changes> {
-        let plane = self.s.plane;
         let path = self.search(l, ghosts, f64::INFINITY)?;
         self.set(l, path);
         for j in self.touched_by(l, ghosts) {
-            // It leaves its path before it first comes too close to
-            // anyone: the lead, or a robot replanned before it.
-            let leave_by = plane
-                .neighbours(j)
-                .iter()
-                .filter_map(|&k| self.s.loss_with(&self.paths, j, &self.paths[j], 0.0, k))
-                .fold(f64::INFINITY, f64::min);
-            if leave_by.is_infinite() {
-                continue;
-            }
-            let path = self.search(j, &[], leave_by)?;
-            self.set(j, path);
+            self.make_room(j, FOLLOWS)?;
         }
         let keeps = self.changed.iter().all(|&c| {
             self.paths[c].end_s() < self.due && self.s.clear(&self.paths, c, &self.paths[c], 0.0)

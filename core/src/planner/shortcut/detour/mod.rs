@@ -501,6 +501,11 @@ mod tests {
         assert_eq!(path.at(f64::INFINITY), target);
         assert!(path.alpha.max_speed_dps() <= g.alpha_speed_dps * (1.0 + 1e-9));
         assert!(path.beta.max_speed_dps() <= g.beta_speed_dps * (1.0 + 1e-9));
+        // Told to leave its path by 1 s, it does, and still comes sooner.
+        let (early, left) = detour(&others, 0, target, due, 1.0).expect("a detour leaving by 1 s");
+        assert!(left < 1.0, "left at {left} s");
+        assert!(early.end_s() < due - 5.0, "{} s", early.end_s());
+        verified(vec![early, paths[1].clone()]);
         let min_clearance = verified(vec![path, paths[1].clone()]);
         assert!(
             min_clearance >= MARGIN_MM - MIN_STEP_MM,
