@@ -6,9 +6,10 @@
 //! is searched as if its movable neighbours were not there, and then each
 //! neighbour that path would come too close to searches its own around it
 //! (and around the ones replanned before it), leaving its path before they
-//! would meet. Taken only when every one of them is found, all arrive
-//! before the latest robot did, and each changed path keeps the margin
-//! from everything over the whole plan; otherwise nothing changes.
+//! would meet; one that finds no such path may lead in turn, once. Taken
+//! only when every one of them is found, all arrive before the latest
+//! robot did, and each changed path keeps the margin from everything over
+//! the whole plan; otherwise nothing changes.
 
 use std::cell::Cell;
 
@@ -35,25 +36,14 @@ impl Shortener<'_> {
         targets: &[JointAngles],
         l: usize,
     ) -> Option<Changes> {
-        let plane = self.plane;
         if !outcomes[l].arrived || !outcomes[l].arrival_s.is_finite() {
             return None;
         }
         let due = outcomes[l].arrival_s - MIN_GAIN_S;
-        // Disabled robots stand for good: they stay in view.
-        let movable: Vec<usize> = plane
-            .neighbours(l)
-            .iter()
-            .copied()
-            .filter(|&k| plane.robots[k].enabled)
-            .collect();
-        // The neighbours in the way of its fastest path among the rest,
-        // the soonest met first: all of them make room, or else each one
-        // alone.
-        let mut trial = Replan::new(self, paths, targets, due);
-        let path = trial.search(l, &movable, f64::INFINITY)?;
-        trial.set(l, path);
-        let touched = trial.touched_by(l, &movable);
+        // The neighbours in the way of its fastest path among the rest:
+        // all of them make room, or else each one alone.
+        let start = Replan::new(self, paths, targets, due);
+        let touched = start.in_the_way(l, &start.movable(l), f64::INFINITY)?;
         std::iter::once(touched.clone())
             .chain(
                 (touched.len() > 1)
@@ -61,7 +51,7 @@ impl Shortener<'_> {
                     .into_iter()
                     .flatten(),
             )
-            .find_map(|ghosts| Replan::new(self, paths, targets, due).lead(l, &ghosts))
+            .find_map(|ghosts| start.fork().lead(l, &ghosts))
     }
 }
 
@@ -144,17 +134,7 @@ impl<'s, 'p> Replan<'s, 'p> {
         if depth == 0 {
             return None;
         }
-        let movable: Vec<usize> = plane
-            .neighbours(j)
-            .iter()
-            .copied()
-            .filter(|&k| plane.robots[k].enabled && !self.changed.contains(&k))
-            .collect();
-        let mut next = self.fork();
-        let free = next.search(j, &movable, leave_by)?;
-        next.s.speed[j] = speed_of(plane, &free);
-        next.paths[j] = free;
-        let touched = next.touched_by(j, &movable);
+        let touched = self.in_the_way(j, &self.movable(j), leave_by)?;
         let mut next = self.fork();
         let path = next.search(j, &touched, leave_by)?;
         next.set(j, path);
@@ -163,6 +143,28 @@ impl<'s, 'p> Replan<'s, 'p> {
         }
         *self = next;
         Some(())
+    }
+
+    /// Robot `i`'s working neighbours not changed yet: disabled robots
+    /// stand for good, so they stay in view.
+    fn movable(&self, i: usize) -> Vec<usize> {
+        let plane = self.s.plane;
+        plane
+            .neighbours(i)
+            .iter()
+            .copied()
+            .filter(|&k| plane.robots[k].enabled && !self.changed.contains(&k))
+            .collect()
+    }
+
+    /// Of `among`, the robots in the way of robot `i`'s fastest detour
+    /// blind to them (leaving its path before `leave_by`, s), the soonest
+    /// met first; `None` if there is no such detour.
+    fn in_the_way(&self, i: usize, among: &[usize], leave_by: f64) -> Option<Vec<usize>> {
+        let mut blind = self.fork();
+        let path = blind.search(i, among, leave_by)?;
+        blind.set(i, path);
+        Some(blind.touched_by(i, among))
     }
 
     /// Of `among`, the robots that robot `l` on its path comes too close
