@@ -419,16 +419,7 @@ fn straight_finishes_never_delay_a_robot_and_keep_plans_safe() {
 /// neighbours' detours from the first pass).
 #[test]
 fn neighbours_detour_after_the_last_to_arrive_and_never_before() {
-    for (seed, within_s) in [(161, 30.0), (128, 25.0)] {
-        let p = bench_plan(seed, &CapfParams::default());
-        assert!(p.outcome.complete && p.verification.ok, "seed {seed}");
-        let t = p.outcome.coordination_time_s;
-        println!(
-            "seed {seed}: {t:.2} s, lower bound {:.2} s",
-            p.outcome.lower_bound_s
-        );
-        assert!(t < within_s, "seed {seed}: {t} s");
-    }
+    complete_within(&[(161, 30.0), (128, 25.0)]);
 }
 
 /// Where its neighbours' paths leave the latest robot no sooner way, it
@@ -438,7 +429,13 @@ fn neighbours_detour_after_the_last_to_arrive_and_never_before() {
 /// neighbour making room may lead in turn; `docs/algorithm.md`).
 #[test]
 fn the_latest_robot_leads_and_its_neighbours_make_room() {
-    for (seed, within_s) in [(18, 25.0), (69, 25.0), (95, 30.0)] {
+    complete_within(&[(18, 25.0), (69, 25.0), (95, 30.0)]);
+}
+
+/// Each bench seed's plan is complete, verified and coordinated within its
+/// time (s).
+fn complete_within(seeds: &[(u64, f64)]) {
+    for &(seed, within_s) in seeds {
         let p = bench_plan(seed, &CapfParams::default());
         assert!(p.outcome.complete && p.verification.ok, "seed {seed}");
         let t = p.outcome.coordination_time_s;

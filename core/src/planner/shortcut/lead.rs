@@ -209,34 +209,11 @@ mod tests {
     #[cfg(target_arch = "wasm32")]
     use wasm_bindgen_test::wasm_bindgen_test as test;
 
-    use super::super::tests::{MARGIN_MM, arrived, through, two, verified};
+    use super::super::tests::{MARGIN_MM, arrived, held, shortener, through, verified};
     use super::*;
-    use crate::focal_plane::FocalPlane;
 
-    /// Robot 1 reaches over robot 0's target (both tips at one point) for
-    /// 20 s and then folds; robot 0 waits for it to fold and deploys
-    /// (`two`). With robot 1 on that path robot 0 can come no sooner; when
+    /// With robot 1 on its path (`held`) robot 0 can come no sooner; when
     /// robot 0 leads, robot 1 folds out of its way at once.
-    fn held() -> (FocalPlane, Vec<RobotTrajectory>, [JointAngles; 2]) {
-        let (plane, start, target) = two();
-        let out = JointAngles::new(120.0, 0.0);
-        let theirs = through(&plane, 1, &[out, JointAngles::FOLDED], 20.0);
-        let folded_s = theirs.end_s();
-        let paths = vec![through(&plane, 0, &[start, target], folded_s), theirs];
-        verified(&plane, &paths);
-        (plane, paths, [target, JointAngles::FOLDED])
-    }
-
-    fn shortener<'p>(plane: &'p FocalPlane, paths: &[RobotTrajectory]) -> Shortener<'p> {
-        Shortener {
-            plane,
-            speed: paths.iter().map(|p| speed_of(plane, p)).collect(),
-            margin_mm: MARGIN_MM,
-            step_s: 0.25,
-            blocker: Cell::new(None),
-        }
-    }
-
     #[test]
     fn the_latest_robot_leads_and_its_neighbour_makes_room() {
         let (plane, paths, targets) = held();

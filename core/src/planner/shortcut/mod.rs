@@ -686,6 +686,30 @@ mod tests {
         (plane, JointAngles::FOLDED, JointAngles::new(60.0, 0.0))
     }
 
+    /// Robot 1 starts reaching out to where robot 0's fibre goes (alpha
+    /// 120, beta 0 puts both tips at the same point) and folds after 20 s;
+    /// robot 0 waits until it is folded and deploys (`two`). The paths and
+    /// the targets.
+    pub(super) fn held() -> (FocalPlane, Vec<RobotTrajectory>, [JointAngles; 2]) {
+        let (plane, start, target) = two();
+        let out = JointAngles::new(120.0, 0.0);
+        let theirs = through(&plane, 1, &[out, JointAngles::FOLDED], 20.0);
+        let folded_s = theirs.end_s();
+        let paths = vec![through(&plane, 0, &[start, target], folded_s), theirs];
+        verified(&plane, &paths);
+        (plane, paths, [target, JointAngles::FOLDED])
+    }
+
+    pub(super) fn shortener<'p>(plane: &'p FocalPlane, paths: &[RobotTrajectory]) -> Shortener<'p> {
+        Shortener {
+            plane,
+            speed: paths.iter().map(|p| speed_of(plane, p)).collect(),
+            margin_mm: MARGIN_MM,
+            step_s: 0.25,
+            blocker: Cell::new(None),
+        }
+    }
+
     pub(super) fn verified(plane: &FocalPlane, paths: &[RobotTrajectory]) -> f64 {
         let start = Configuration {
             angles: paths.iter().map(|p| p.at(0.0)).collect(),
@@ -727,23 +751,11 @@ mod tests {
 
     #[test]
     fn a_wait_for_a_neighbour_in_the_way_is_cut_only_as_far_as_it_is_clear() {
-        let (plane, start, target) = two();
-        // Robot 1 starts reaching out to where robot 0's fibre goes (alpha
-        // 120, beta 0 puts both tips at the same point) and folds after 20
-        // s; robot 0 waits until it is folded. Only robot 0's wait is cut
-        // (robot 1's own could be too: `shorten` would cut both).
-        let out = JointAngles::new(120.0, 0.0);
-        let theirs = through(&plane, 1, &[out, JointAngles::FOLDED], 20.0);
-        let folded_s = theirs.end_s();
-        let paths = vec![through(&plane, 0, &[start, target], folded_s), theirs];
-        verified(&plane, &paths);
-        let s = Shortener {
-            plane: &plane,
-            speed: paths.iter().map(|p| speed_of(&plane, p)).collect(),
-            margin_mm: MARGIN_MM,
-            step_s: 0.25,
-            blocker: Cell::new(None),
-        };
+        // Only robot 0's wait is cut (robot 1's own could be too:
+        // `shorten` would cut both).
+        let (plane, paths, [target, _]) = held();
+        let folded_s = paths[1].end_s();
+        let s = shortener(&plane, &paths);
         let (path, wait_end, cut) = s.pull_in(&paths, 0).expect("some of the wait can go");
         assert_eq!(wait_end, folded_s);
         assert!(cut > 0.0 && cut < folded_s, "cut {cut} s of {folded_s} s");
