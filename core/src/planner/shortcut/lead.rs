@@ -24,12 +24,44 @@ use super::{MIN_GAIN_S, Shortener, detour, speed_of};
 const FOLLOWS: usize = 1;
 
 /// A lead's changes: each robot's new path and arrival (s).
-pub(super) type Changes = Vec<(usize, RobotTrajectory, f64)>;
+type Changes = Vec<(usize, RobotTrajectory, f64)>;
 
 impl Shortener<'_> {
+    /// Once every working robot has arrived, the latest one leads: the
+    /// robots whose paths and outcomes changed, if it did.
+    pub(super) fn take_lead(
+        &mut self,
+        paths: &mut [RobotTrajectory],
+        outcomes: &mut [RobotOutcome],
+        targets: &[JointAngles],
+    ) -> Option<Vec<usize>> {
+        let plane = self.plane;
+        let working = || (0..plane.len()).filter(|&i| plane.robots[i].enabled);
+        if working().any(|i| !outcomes[i].arrived) {
+            return None;
+        }
+        let l =
+            working().max_by(|&a, &b| outcomes[a].arrival_s.total_cmp(&outcomes[b].arrival_s))?;
+        let changes = self.lead(paths, outcomes, targets, l)?;
+        Some(
+            changes
+                .into_iter()
+                .map(|(c, path, arrival)| {
+                    self.speed[c] = speed_of(plane, &path);
+                    paths[c] = path;
+                    let o = &mut outcomes[c];
+                    o.arrived = true;
+                    o.arrival_s = arrival;
+                    o.reason = None;
+                    c
+                })
+                .collect(),
+        )
+    }
+
     /// Robot `l` leads (module docs): the changes, if every robot they
     /// touch arrives at least [`MIN_GAIN_S`] before `l` does now.
-    pub(super) fn lead(
+    fn lead(
         &self,
         paths: &[RobotTrajectory],
         outcomes: &[RobotOutcome],

@@ -194,31 +194,14 @@ pub(super) fn shorten(
         }
         // Quiet: the latest robot may lead ([`lead`]), and the passes run
         // again over what it changed.
-        if leads == LEADS
-            || outcomes
-                .iter()
-                .zip(&plane.robots)
-                .any(|(o, r)| r.enabled && !o.arrived)
-        {
+        if leads == LEADS {
             break 'lead;
         }
-        let Some(l) = (0..plane.len())
-            .filter(|&i| plane.robots[i].enabled)
-            .max_by(|&a, &b| outcomes[a].arrival_s.total_cmp(&outcomes[b].arrival_s))
-        else {
+        let Some(changed) = s.take_lead(paths, outcomes, targets) else {
             break 'lead;
         };
-        let Some(changes) = s.lead(paths, outcomes, targets, l) else {
-            break 'lead;
-        };
-        for (c, path, arrival) in changes {
-            s.speed[c] = speed_of(plane, &path);
-            paths[c] = path;
+        for c in changed {
             version[c] += 1;
-            let o = &mut outcomes[c];
-            o.arrived = true;
-            o.arrival_s = arrival;
-            o.reason = None;
             taken += 1;
         }
         leads += 1;
