@@ -17,6 +17,7 @@ use crate::robot::JointAngles;
 use crate::trajectory::RobotTrajectory;
 
 use super::super::RobotOutcome;
+use super::super::sampling::Mover;
 use super::{MIN_GAIN_S, Shortener, detour, speed_of};
 
 /// How many times over a robot making room may lead in turn
@@ -154,7 +155,7 @@ impl<'s, 'p> Replan<'s, 'p> {
         let leave_by = plane
             .neighbours(j)
             .iter()
-            .filter_map(|&k| self.s.loss_with(&self.paths, j, &self.paths[j], 0.0, k))
+            .filter_map(|&k| self.loss(j, k))
             .fold(f64::INFINITY, f64::min);
         if leave_by.is_infinite() {
             return Some(());
@@ -199,16 +200,23 @@ impl<'s, 'p> Replan<'s, 'p> {
         Some(blind.touched_by(i, among))
     }
 
+    /// The first time (s) robot `j` on its path comes closer than the
+    /// margin to robot `k` on its own ([`Shortener::loss_with`]).
+    fn loss(&self, j: usize, k: usize) -> Option<f64> {
+        let path = &self.paths[j];
+        let me = Mover {
+            end_s: path.end_s(),
+            speed_mm_s: self.s.speed[j],
+        };
+        self.s.loss_with(&self.paths, j, path, me, 0.0, k)
+    }
+
     /// Of `among`, the robots that robot `l` on its path comes too close
     /// to, the soonest met first.
     fn touched_by(&self, l: usize, among: &[usize]) -> Vec<usize> {
         let mut touched: Vec<(f64, usize)> = among
             .iter()
-            .filter_map(|&j| {
-                self.s
-                    .loss_with(&self.paths, j, &self.paths[j], 0.0, l)
-                    .map(|t| (t, j))
-            })
+            .filter_map(|&j| self.loss(j, l).map(|t| (t, j)))
             .collect();
         touched.sort_by(|a, b| a.0.total_cmp(&b.0));
         touched.into_iter().map(|(_, j)| j).collect()

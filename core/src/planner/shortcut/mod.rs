@@ -386,7 +386,7 @@ impl Shortener<'_> {
                     .filter(|&k| Some(k) != first),
             )
             .all(|k| {
-                let lost = self.loss_with(paths, i, path, t1, k);
+                let lost = self.loss_with(paths, i, path, me, t1, k);
                 if let Some(t) = lost {
                     self.blocker.set(Some((k, t)));
                 }
@@ -403,21 +403,19 @@ impl Shortener<'_> {
 
     /// The first time (s) from `t1` on that robot `i` on `path` comes
     /// closer than the margin to neighbour `k` on its path, if it does
-    /// (sampled as in [`Self::clear`]).
+    /// (sampled as in [`Self::clear`]); `me` bounds robot i's motion on
+    /// `path`, worked out once by the caller for all its neighbours.
     fn loss_with(
         &self,
         paths: &[RobotTrajectory],
         i: usize,
         path: &RobotTrajectory,
+        me: Mover,
         t1: f64,
         k: usize,
     ) -> Option<f64> {
         let plane = self.plane;
-        let end_i = path.end_s();
-        let me = Mover {
-            end_s: end_i,
-            speed_mm_s: speed_of(plane, path),
-        };
+        let end_i = me.end_s;
         let end_k = paths[k].end_s();
         let (mine, theirs) = (Cursor::new(path), Cursor::new(&paths[k]));
         // Past the end of its path a robot stands still: its capsule once
