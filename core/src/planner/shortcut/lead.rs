@@ -43,7 +43,12 @@ impl Shortener<'_> {
         }
         let l =
             working().max_by(|&a, &b| outcomes[a].arrival_s.total_cmp(&outcomes[b].arrival_s))?;
-        let changes = self.lead(paths, outcomes, targets, l)?;
+        let changes = match self.lead(paths, outcomes, targets, l) {
+            Ok(changes) => changes,
+            Err(in_the_way) => in_the_way
+                .into_iter()
+                .find_map(|j| self.lead(paths, outcomes, targets, j).ok())?,
+        };
         Some(
             changes
                 .into_iter()
@@ -61,22 +66,25 @@ impl Shortener<'_> {
     }
 
     /// Robot `l` leads (module docs): the changes, if every robot they
-    /// touch arrives at least [`MIN_GAIN_S`] before `l` does now.
+    /// touch arrives at least [`MIN_GAIN_S`] before `l` does now; else
+    /// the neighbours in the way of its fastest path.
     fn lead(
         &self,
         paths: &[RobotTrajectory],
         outcomes: &[RobotOutcome],
         targets: &[JointAngles],
         l: usize,
-    ) -> Option<Changes> {
+    ) -> Result<Changes, Vec<usize>> {
         if !outcomes[l].arrived || !outcomes[l].arrival_s.is_finite() {
-            return None;
+            return Err(Vec::new());
         }
         let due = outcomes[l].arrival_s - MIN_GAIN_S;
         // The neighbours in the way of its fastest path among the rest:
         // all of them make room, or else each one alone.
         let start = Replan::new(self, paths, targets, due);
-        let touched = start.in_the_way(l, &start.movable(l), f64::INFINITY)?;
+        let touched = start
+            .in_the_way(l, &start.movable(l), f64::INFINITY)
+            .ok_or_else(Vec::new)?;
         std::iter::once(touched.clone())
             .chain(
                 (touched.len() > 1)
@@ -85,6 +93,7 @@ impl Shortener<'_> {
                     .flatten(),
             )
             .find_map(|ghosts| start.fork().lead(l, &ghosts))
+            .ok_or(touched)
     }
 }
 
@@ -293,6 +302,6 @@ mod tests {
         ];
         let outcomes: Vec<RobotOutcome> = paths.iter().map(arrived).collect();
         let s = shortener(&plane, &paths);
-        assert!(s.lead(&paths, &outcomes, &targets, 0).is_none());
+        assert!(s.lead(&paths, &outcomes, &targets, 0).is_err());
     }
 }

@@ -37,9 +37,14 @@ impl Standing {
         self.mid.distance(other.mid) - self.reach - other.reach
     }
 
-    /// Whether the clearance to `other` is at least `keep` (mm).
-    fn keeps(&self, other: &Standing, keep: f64) -> bool {
-        self.bound(other) >= keep || self.capsule.clearance(&other.capsule) >= keep
+    /// Whether the clearance to `other` is at least `keep` (mm), and the
+    /// clearance where the quick bound did not tell.
+    fn keeps(&self, other: &Standing, keep: f64) -> (bool, Option<f64>) {
+        if self.bound(other) >= keep {
+            return (true, None);
+        }
+        let e = self.capsule.clearance(&other.capsule);
+        (e >= keep, Some(e))
     }
 }
 
@@ -168,19 +173,21 @@ impl<'a> Around<'a> {
         self.fiducials.iter().all(|f| {
             from.1.capsule.clearance_to_circle(f) >= keep
                 && to.1.capsule.clearance_to_circle(f) >= keep
-        }) && (0..self.nbrs.len()).all(|j| self.pair_clear(from, to, k, j))
+        }) && (0..self.nbrs.len()).all(|j| self.pair_clear(from, to, k, j, [None; 2]))
     }
 
     /// Whether the step keeps the margin from neighbour j: where both ends
     /// keep it plus the half-step of motion (the clearance can lose no more
     /// in between), from the ends alone, else by conservative advancement
-    /// over the step.
+    /// over the step. `known`: the clearances at the two ends (mm), where
+    /// the caller has them.
     fn pair_clear(
         &self,
         (from, c0): (JointAngles, &Standing),
         (to, c1): (JointAngles, &Standing),
         k: u32,
         j: usize,
+        known: [Option<f64>; 2],
     ) -> bool {
         let (w, plane, i) = (self.w, self.w.plane, self.i);
         let n = self.nbrs[j];
@@ -198,8 +205,8 @@ impl<'a> Around<'a> {
             return true;
         }
         let (e0, e1) = (
-            c0.capsule.clearance(&n0.capsule),
-            c1.capsule.clearance(&n1.capsule),
+            known[0].unwrap_or_else(|| c0.capsule.clearance(&n0.capsule)),
+            known[1].unwrap_or_else(|| c1.capsule.clearance(&n1.capsule)),
         );
         if e0.min(e1) < w.margin_mm {
             return false;
@@ -269,17 +276,18 @@ impl<'a> Around<'a> {
                     continue;
                 }
                 // A wait over step k keeps the margin where the capsule
-                // keeps `keep` at both ends (each end checked once).
-                let mut end_ok = c.keeps(&self.at(first)[j], keep);
+                // keeps `keep` at both ends (each end's clearance worked
+                // out once, and handed on).
+                let mut end = c.keeps(&self.at(first)[j], keep);
                 for k in first..(first + BLOCK).min(last) {
-                    let next_ok = c.keeps(&self.at(k + 1)[j], keep);
+                    let next = c.keeps(&self.at(k + 1)[j], keep);
                     if ok[k as usize]
-                        && !(end_ok && next_ok)
-                        && !self.pair_clear((a, c), (a, c), k, j)
+                        && !(end.0 && next.0)
+                        && !self.pair_clear((a, c), (a, c), k, j, [end.1, next.1])
                     {
                         ok[k as usize] = false;
                     }
-                    end_ok = next_ok;
+                    end = next;
                 }
             }
         }
