@@ -360,7 +360,7 @@ fn same_seed_same_plan_everywhere() {
     assert_eq!(plan_digest(&p), EXPECTED_HEX7_SEED_8);
 }
 
-const EXPECTED_HEX7_SEED_8: u64 = 0xc3d6_9c37_4823_f0fb;
+const EXPECTED_HEX7_SEED_8: u64 = 0xabbc_071f_5a5a_c028;
 
 /// Straight finishes only shorten: on bench scenarios every robot arrives
 /// no later than without them, the plan still verifies, and the bench's
@@ -430,6 +430,15 @@ fn neighbours_detour_after_the_last_to_arrive_and_never_before() {
 #[test]
 fn the_latest_robot_leads_and_its_neighbours_make_room() {
     complete_within(&[(18, 25.0), (69, 25.0), (95, 30.0)]);
+}
+
+/// Where the latest robot cannot lead (a neighbour in its way finds no
+/// room to make), a robot in its way leads first, and then the latest
+/// finds its way (bench seeds 46 and 139: 36.75 s and 30.0 s without,
+/// 23.35 s and 21.48 s with it).
+#[test]
+fn a_robot_in_the_latest_robots_way_leads_in_turn() {
+    complete_within(&[(46, 25.0), (139, 23.0)]);
 }
 
 /// Each bench seed's plan is complete, verified and coordinated within its

@@ -10,6 +10,12 @@
 //! only when every one of them is found, all arrive before the latest
 //! robot did, and each changed path keeps the margin from everything over
 //! the whole plan; otherwise nothing changes.
+//!
+//! Where the latest robot cannot lead, the robots in the way of its
+//! fastest path (the soonest met first) may lead instead, each by the
+//! same rules against its own arrival: the first that does is taken,
+//! the passes run again over what it changed, and the latest robot may
+//! find its way then (bench seed 46: 36.75 s without, 23.35 s with).
 
 use std::cell::Cell;
 
@@ -28,8 +34,9 @@ const FOLLOWS: usize = 1;
 type Changes = Vec<(usize, RobotTrajectory, f64)>;
 
 impl Shortener<'_> {
-    /// Once every working robot has arrived, the latest one leads: the
-    /// robots whose paths and outcomes changed, if it did.
+    /// Once every working robot has arrived, the latest one leads, or
+    /// else one of the robots in its way does: the robots whose paths and
+    /// outcomes changed, if one did.
     pub(super) fn take_lead(
         &mut self,
         paths: &mut [RobotTrajectory],
