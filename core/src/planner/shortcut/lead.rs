@@ -144,7 +144,9 @@ impl<'s, 'p> Replan<'s, 'p> {
             margin_mm: self.s.margin_mm,
             ghosts,
         };
-        detour::detour(&others, i, self.targets[i], self.due, leave_by).map(|(path, _)| path)
+        detour::detour(&others, i, self.targets[i], self.due, leave_by)
+            .ok()
+            .map(|(path, _)| path)
     }
 
     fn set(&mut self, i: usize, path: RobotTrajectory) {
@@ -279,6 +281,7 @@ mod tests {
         // Its best response alone is no sooner than robot 1 leaves.
         assert!(
             s.detour(&paths, 0, targets[0], due)
+                .ok()
                 .is_none_or(|(_, t)| t > 20.0)
         );
         let changes = s.lead(&paths, &outcomes, &targets, 0).expect("a lead");

@@ -28,6 +28,8 @@ use crate::trajectory::{JointPath, RobotTrajectory};
 mod detour;
 mod lead;
 
+use detour::NoDetour;
+
 use super::RobotOutcome;
 use super::sampling::{Mover, first_loss, held_between, keeps_margin};
 
@@ -98,6 +100,11 @@ pub(super) fn shorten(
     // most robots of a second pass).
     let mut version = vec![0u64; paths.len()];
     let mut settled: Vec<Option<(Vec<u64>, bool)>> = vec![None; paths.len()];
+    // Where a detour search proved there is none, what that holds for
+    // ([`NoDetour::Barred`]): most searches find nothing, and a robot is
+    // tried again whenever a neighbour's path changes, mostly one that was
+    // never in its way.
+    let mut no_detour: Vec<Option<Barred>> = vec![None; paths.len()];
     let versions_around = |version: &[u64], i: usize| -> Vec<u64> {
         std::iter::once(i)
             .chain(plane.neighbours(i).iter().copied())
@@ -169,9 +176,29 @@ pub(super) fn shorten(
                 // After the waits pulled in: they may bring the arrival earlier.
                 let detours = may_detour(i, o);
                 let changed = s.finish(paths, i, targets[i], due(o)).or_else(|| {
-                    detours
-                        .then(|| s.detour(paths, i, targets[i], due(o)))
-                        .flatten()
+                    let known = no_detour[i]
+                        .as_ref()
+                        .is_some_and(|b| b.holds(&version, due(o)));
+                    // The argument checked where it is cheap to (tests).
+                    debug_assert!(
+                        !(detours && known)
+                            || matches!(
+                                s.detour(paths, i, targets[i], due(o)),
+                                Err(NoDetour::Barred { .. })
+                            ),
+                        "robot {i}: a detour where a search proved none"
+                    );
+                    if !detours || known {
+                        return None;
+                    }
+                    match s.detour(paths, i, targets[i], due(o)) {
+                        Ok(found) => Some(found),
+                        Err(NoDetour::Barred { by }) => {
+                            no_detour[i] = Some(Barred::new(i, &by, &version, due(o)));
+                            None
+                        }
+                        Err(NoDetour::Unproven) => None,
+                    }
                 });
                 if let Some((path, arrival)) = changed {
                     s.speed[i] = speed_of(plane, &path);
@@ -208,6 +235,32 @@ pub(super) fn shorten(
         passes = 0;
     }
     taken
+}
+
+/// A detour search that found none ([`NoDetour::Barred`]): the versions
+/// of the robot's own path and of the neighbours in its way, and its due
+/// time (s).
+#[derive(Clone)]
+struct Barred {
+    versions: Vec<(usize, u64)>,
+    due: f64,
+}
+
+impl Barred {
+    fn new(i: usize, by: &[usize], version: &[u64], due: f64) -> Self {
+        Self {
+            versions: std::iter::once(i)
+                .chain(by.iter().copied())
+                .map(|k| (k, version[k]))
+                .collect(),
+            due,
+        }
+    }
+
+    /// Whether a search now would find none too.
+    fn holds(&self, version: &[u64], due: f64) -> bool {
+        self.due == due && self.versions.iter().all(|&(k, v)| version[k] == v)
+    }
 }
 
 /// The bound on how fast any capsule point of a robot on `path` moves
@@ -328,9 +381,9 @@ impl Shortener<'_> {
         i: usize,
         target: JointAngles,
         due: f64,
-    ) -> Option<(RobotTrajectory, f64)> {
+    ) -> Result<(RobotTrajectory, f64), NoDetour> {
         if !due.is_finite() {
-            return None;
+            return Err(NoDetour::Unproven);
         }
         let others = detour::Others {
             plane: self.plane,
@@ -343,6 +396,7 @@ impl Shortener<'_> {
         let arrival = path.end_s();
         (arrival < due - MIN_GAIN_S && self.clear(paths, i, &path, leave))
             .then_some((path, arrival))
+            .ok_or(NoDetour::Unproven)
     }
 
     /// Whether robot `i` on `path` keeps the margin from every robot it

@@ -2,6 +2,8 @@
 //! step by step over the plan: their capsules at each step, how far they
 //! move within it, and discs holding them over blocks of steps.
 
+use std::cell::Cell;
+
 use glam::DVec2;
 
 use crate::collision::{Capsule, Circle};
@@ -70,6 +72,8 @@ pub(super) struct Around<'a> {
     /// block and the next one): a disc holding its capsule throughout,
     /// as centre and radius (mm).
     blocks: Vec<Vec<(DVec2, f64)>>,
+    /// Per neighbour, whether it ever barred a step or a wait checked.
+    barred: Vec<Cell<bool>>,
 }
 
 /// Steps per block of [`Around::blocks`].
@@ -128,6 +132,7 @@ impl<'a> Around<'a> {
             .flat_map(|k| turned.iter().map(move |[a, b]| g.arm_travel_mm(a[k], b[k])))
             .collect();
         Self {
+            barred: vec![Cell::new(false); nbrs.len()],
             travel,
             blocks,
             w,
@@ -143,6 +148,18 @@ impl<'a> Around<'a> {
                 .collect(),
             v_i: g.arm_travel_mm(g.alpha_speed_dps, g.beta_speed_dps),
         }
+    }
+
+    /// The neighbours (robot indices) that barred a step or a wait
+    /// checked so far. Every check against the others passed: on any
+    /// paths of theirs a search could find no more room than it did.
+    pub(super) fn barring(&self) -> Vec<usize> {
+        self.nbrs
+            .iter()
+            .zip(&self.barred)
+            .filter(|(_, b)| b.get())
+            .map(|(&n, _)| n)
+            .collect()
     }
 
     fn at(&self, k: u32) -> &[Standing] {
@@ -180,8 +197,25 @@ impl<'a> Around<'a> {
     /// keep it plus the half-step of motion (the clearance can lose no more
     /// in between), from the ends alone, else by conservative advancement
     /// over the step. `known`: the clearances at the two ends (mm), where
-    /// the caller has them.
+    /// the caller has them. A neighbour that bars a step is marked
+    /// ([`Around::barring`]).
     fn pair_clear(
+        &self,
+        from: (JointAngles, &Standing),
+        to: (JointAngles, &Standing),
+        k: u32,
+        j: usize,
+        known: [Option<f64>; 2],
+    ) -> bool {
+        let clear = self.pair_clear_unmarked(from, to, k, j, known);
+        if !clear {
+            self.barred[j].set(true);
+        }
+        clear
+    }
+
+    /// [`Around::pair_clear`] without marking neighbour j as barring.
+    fn pair_clear_unmarked(
         &self,
         (from, c0): (JointAngles, &Standing),
         (to, c1): (JointAngles, &Standing),

@@ -130,6 +130,24 @@ impl PartialOrd for Open {
     }
 }
 
+/// Why a search found no detour.
+#[derive(Debug, PartialEq)]
+pub(super) enum NoDetour {
+    /// There is none, and there will be none while robot i's path, its
+    /// due time and the paths of the neighbours `by` stay as they are:
+    /// every check against its other neighbours passed, so other paths of
+    /// theirs could only take room away. The argument: each step or wait
+    /// a search on their new paths takes, the search that failed checked
+    /// and passed too (it expanded every state it reached, and checked the
+    /// moves out of each from the earliest step on), so it reached
+    /// everything the new one would.
+    Barred { by: Vec<usize> },
+    /// None found, and nothing proven: the search gave up
+    /// ([`MAX_EXPANSIONS`]), or (in the shortener) what it found was not
+    /// taken.
+    Unproven,
+}
+
 /// Robot `i`'s fastest path to `target` through joint space and time,
 /// everyone else on their paths, if it arrives before `due` (s): the path
 /// and when it leaves the old one (s). A lattice of full-speed steps of
@@ -142,7 +160,7 @@ pub(super) fn detour(
     target: JointAngles,
     due: f64,
     leave_by: f64,
-) -> Option<(RobotTrajectory, f64)> {
+) -> Result<(RobotTrajectory, f64), NoDetour> {
     let g = &w.plane.geometry;
     let own = &w.paths[i];
     let (va, vb) = (g.alpha_speed_dps, g.beta_speed_dps);
@@ -181,12 +199,15 @@ pub(super) fn detour(
             })
             .clone()
     };
+    let barred = || NoDetour::Barred {
+        by: around.barring(),
+    };
     let free_from = match cell_of((0, 0)).1.last() {
         Some(&(f, l)) if l == steps => f,
-        _ => return None,
+        _ => return Err(barred()),
     };
     if f64::from(free_from) * STEP_S >= due {
-        return None;
+        return Err(barred());
     }
     let mut frontier = Frontier::default();
     // The estimated arrival of being at `cell` at step `k` (s), and the
@@ -254,11 +275,11 @@ pub(super) fn detour(
             continue;
         }
         if s.cell == (0, 0) && cell_of(s.cell).1[s.interval].1 == steps {
-            return Some(path_to(own, &frontier.states, state, &angles_of));
+            return Ok(path_to(own, &frontier.states, state, &angles_of));
         }
         expanded += 1;
         if expanded > MAX_EXPANSIONS {
-            return None;
+            return Err(NoDetour::Unproven);
         }
         let until = cell_of(s.cell).1[s.interval].1;
         for sa in -1..=1 {
@@ -287,7 +308,7 @@ pub(super) fn detour(
             }
         }
     }
-    None
+    Err(barred())
 }
 
 /// The search's states and its open list: each cell and interval kept
@@ -542,6 +563,10 @@ mod tests {
             margin_mm: MARGIN_MM,
             ghosts: &[],
         };
-        assert!(detour(&others, 0, target, 60.0, f64::INFINITY).is_none());
+        // Robot 1 is what bars it, and so it stays while robot 1 stays.
+        match detour(&others, 0, target, 60.0, f64::INFINITY) {
+            Err(no) => assert_eq!(no, NoDetour::Barred { by: vec![1] }),
+            Ok((path, _)) => panic!("a detour arriving at {} s", path.end_s()),
+        }
     }
 }
