@@ -17,7 +17,7 @@
 //! the passes run again over what it changed, and the latest robot may
 //! find its way then (bench seed 46: 36.75 s without, 23.35 s with).
 
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 
 use crate::robot::JointAngles;
 use crate::trajectory::RobotTrajectory;
@@ -125,6 +125,7 @@ impl<'s, 'p> Replan<'s, 'p> {
             s: Shortener {
                 speed: s.speed.clone(),
                 blocker: Cell::new(None),
+                barring: RefCell::default(),
                 ..*s
             },
             paths: paths.to_vec(),

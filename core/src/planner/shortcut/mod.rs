@@ -19,7 +19,7 @@
 //! time it is held up still follows them. The gain is measured in
 //! `docs/algorithm.md`.
 
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 
 use crate::focal_plane::FocalPlane;
 use crate::robot::JointAngles;
@@ -91,26 +91,24 @@ pub(super) fn shorten(
         margin_mm,
         step_s,
         blocker: Cell::new(None),
+        barring: RefCell::default(),
     };
     let mut taken = 0;
     // What each robot was last tried with and nothing came of: the
-    // versions of its own and its neighbours' paths, and whether a detour
-    // was among the tries. Every try is a pure function of those paths,
-    // so it is not made again until one of them changes (on the bench,
-    // most robots of a second pass).
+    // versions of its own path and of the robots that barred a try, and
+    // whether a detour was among the tries. Every try is a pure function
+    // of the paths around, and the checks against the other robots
+    // passed: on new paths they could bar a try, never let one through
+    // that was barred (for a detour, see [`NoDetour::Barred`]). So the
+    // tries are not made again until one of those paths changes (on the
+    // bench, most robots of a second pass).
     let mut version = vec![0u64; paths.len()];
-    let mut settled: Vec<Option<(Vec<u64>, bool)>> = vec![None; paths.len()];
+    let mut settled: Vec<Option<(Versions, bool)>> = vec![None; paths.len()];
     // Where a detour search proved there is none, what that holds for
     // ([`NoDetour::Barred`]): most searches find nothing, and a robot is
     // tried again whenever a neighbour's path changes, mostly one that was
     // never in its way.
     let mut no_detour: Vec<Option<Barred>> = vec![None; paths.len()];
-    let versions_around = |version: &[u64], i: usize| -> Vec<u64> {
-        std::iter::once(i)
-            .chain(plane.neighbours(i).iter().copied())
-            .map(|k| version[k])
-            .collect()
-    };
     // Detours first for the late robots alone, until a pass takes
     // nothing; then also for the latest robots' neighbours. A neighbour's
     // detour can clear the way for a late robot, but it is a best response
@@ -157,13 +155,13 @@ pub(super) fn shorten(
             for i in order {
                 let o = &mut outcomes[i];
                 let detours = may_detour(i, o);
-                let around = versions_around(&version, i);
-                if settled[i]
-                    .as_ref()
-                    .is_some_and(|(seen, detoured)| *seen == around && (*detoured || !detours))
-                {
+                if settled[i].as_ref().is_some_and(|(seen, detoured)| {
+                    seen.iter().all(|&(k, v)| version[k] == v) && (*detoured || !detours)
+                }) {
                     continue;
                 }
+                let tried = version[i];
+                s.barring.take();
                 while let Some((path, wait_end, cut)) = s.pull_in(paths, i) {
                     s.speed[i] = speed_of(plane, &path);
                     paths[i] = path;
@@ -176,28 +174,34 @@ pub(super) fn shorten(
                 // After the waits pulled in: they may bring the arrival earlier.
                 let detours = may_detour(i, o);
                 let changed = s.finish(paths, i, targets[i], due(o)).or_else(|| {
-                    let known = no_detour[i]
-                        .as_ref()
-                        .is_some_and(|b| b.holds(&version, due(o)));
-                    // The argument checked where it is cheap to (tests).
-                    debug_assert!(
-                        !(detours && known)
-                            || matches!(
+                    if !detours {
+                        return None;
+                    }
+                    if let Some(b) = no_detour[i].as_ref().filter(|b| b.holds(&version, due(o))) {
+                        // The argument checked where it is cheap to (tests).
+                        debug_assert!(
+                            matches!(
                                 s.detour(paths, i, targets[i], due(o)),
                                 Err(NoDetour::Barred { .. })
                             ),
-                        "robot {i}: a detour where a search proved none"
-                    );
-                    if !detours || known {
+                            "robot {i}: a detour where a search proved none"
+                        );
+                        s.barring
+                            .borrow_mut()
+                            .extend(b.versions.iter().map(|&(k, _)| k));
                         return None;
                     }
                     match s.detour(paths, i, targets[i], due(o)) {
                         Ok(found) => Some(found),
                         Err(NoDetour::Barred { by }) => {
                             no_detour[i] = Some(Barred::new(i, &by, &version, due(o)));
+                            s.barring.borrow_mut().extend(by);
                             None
                         }
-                        Err(NoDetour::Unproven) => None,
+                        Err(NoDetour::Unproven) => {
+                            s.barring.borrow_mut().extend(plane.neighbours(i));
+                            None
+                        }
                     }
                 });
                 if let Some((path, arrival)) = changed {
@@ -209,7 +213,13 @@ pub(super) fn shorten(
                     o.reason = None;
                     taken += 1;
                 }
-                settled[i] = (version[i] == around[0]).then_some((around, detours));
+                settled[i] = (version[i] == tried).then(|| {
+                    let mut by = s.barring.take();
+                    by.sort_unstable();
+                    by.dedup();
+                    let seen = std::iter::once(i).chain(by).map(|k| (k, version[k]));
+                    (seen.collect(), detours)
+                });
             }
             passes += 1;
             if taken == before || passes == PASSES {
@@ -237,12 +247,16 @@ pub(super) fn shorten(
     taken
 }
 
+/// Robots and the versions of their paths (each counts the changes
+/// taken).
+type Versions = Vec<(usize, u64)>;
+
 /// A detour search that found none ([`NoDetour::Barred`]): the versions
 /// of the robot's own path and of the neighbours in its way, and its due
 /// time (s).
 #[derive(Clone)]
 struct Barred {
-    versions: Vec<(usize, u64)>,
+    versions: Versions,
     due: f64,
 }
 
@@ -281,6 +295,9 @@ struct Shortener<'p> {
     /// The robot that barred the last change checked, and the time (s)
     /// it was first seen too close.
     blocker: Cell<Option<(usize, f64)>>,
+    /// The robots that barred a change checked since this was last
+    /// taken (the fiducials stand still and are not counted).
+    barring: RefCell<Vec<usize>>,
 }
 
 impl Shortener<'_> {
@@ -426,6 +443,7 @@ impl Shortener<'_> {
                 .capsule(i, path.at(t))
                 .clearance(&plane.capsule(k, paths[k].at(t)));
             if c < held_between(margin_mm, MIN_STEP_MM) {
+                self.barring.borrow_mut().push(k);
                 return false;
             }
         }
@@ -443,6 +461,7 @@ impl Shortener<'_> {
                 let lost = self.loss_with(paths, i, path, me, t1, k);
                 if let Some(t) = lost {
                     self.blocker.set(Some((k, t)));
+                    self.barring.borrow_mut().push(k);
                 }
                 lost.is_none()
             })
@@ -742,6 +761,7 @@ mod tests {
             margin_mm: MARGIN_MM,
             step_s: 0.25,
             blocker: Cell::new(None),
+            barring: RefCell::default(),
         }
     }
 
@@ -805,6 +825,27 @@ mod tests {
             .unwrap();
         assert!(left_s > 20.0);
         assert!(shortened[0].end_s() >= left_s);
+    }
+
+    /// What bars a change is named, so that it is not tried again until
+    /// that robot's path changes; a change that keeps clear names nobody.
+    #[test]
+    fn the_robot_barring_a_change_is_named() {
+        let (plane, paths, [target, _]) = held();
+        let g = &plane.geometry;
+        let s = shortener(&plane, &paths);
+        let at_once = finished(
+            &paths[0],
+            0.0,
+            target,
+            g.alpha_speed_dps,
+            g.beta_speed_dps,
+            Finish::Straight,
+        );
+        assert!(!s.clear(&paths, 0, &at_once, 0.0));
+        assert_eq!(s.barring.take(), vec![1]);
+        assert!(s.clear(&paths, 0, &paths[0], 0.0));
+        assert!(s.barring.take().is_empty());
     }
 
     #[test]
