@@ -108,7 +108,7 @@ pub(super) fn shorten(
     // ([`NoDetour::Barred`]): most searches find nothing, and a robot is
     // tried again whenever a neighbour's path changes, mostly one that was
     // never in its way.
-    let mut no_detour: Vec<Option<Barred>> = vec![None; paths.len()];
+    let mut no_detour: Vec<Option<NoneFound>> = vec![None; paths.len()];
     // Detours first for the late robots alone, until a pass takes
     // nothing; then also for the latest robots' neighbours. A neighbour's
     // detour can clear the way for a late robot, but it is a best response
@@ -194,7 +194,7 @@ pub(super) fn shorten(
                     match s.detour(paths, i, targets[i], due(o)) {
                         Ok(found) => Some(found),
                         Err(NoDetour::Barred { by }) => {
-                            no_detour[i] = Some(Barred::new(i, &by, &version, due(o)));
+                            no_detour[i] = Some(NoneFound::new(i, &by, &version, due(o)));
                             s.barring.borrow_mut().extend(by);
                             None
                         }
@@ -255,12 +255,12 @@ type Versions = Vec<(usize, u64)>;
 /// of the robot's own path and of the neighbours in its way, and its due
 /// time (s).
 #[derive(Clone)]
-struct Barred {
+struct NoneFound {
     versions: Versions,
     due: f64,
 }
 
-impl Barred {
+impl NoneFound {
     fn new(i: usize, by: &[usize], version: &[u64], due: f64) -> Self {
         Self {
             versions: std::iter::once(i)
