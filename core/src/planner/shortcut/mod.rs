@@ -382,11 +382,58 @@ impl Shortener<'_> {
                 .then(a.1.total_cmp(&b.1))
                 .then(a.2.cmp(&b.2))
         });
+        // A finish standing on the target when a neighbour is too close to
+        // it there (after it left its path) fails the check: such options
+        // are not checked.
+        let held = options
+            .first()
+            .and_then(|o| self.target_held(paths, i, target, o.0, due));
+        if let Some((_, k)) = held {
+            self.barring.borrow_mut().push(k);
+        }
         options.into_iter().find_map(|(_, t1, how)| {
             let path = finished(own, t1, target, g.alpha_speed_dps, g.beta_speed_dps, how);
+            if held.is_some_and(|(t, _)| t >= t1 && path.at(t) == target) {
+                return None;
+            }
             let arrival = path.end_s();
             self.clear(paths, i, &path, t1).then_some((path, arrival))
         })
+    }
+
+    /// The latest time (s), from `from` to `until`, on the step grid or
+    /// for good, at which robot `i` standing at `target` would be closer
+    /// than [`held_between`] to a neighbour on its path, and that
+    /// neighbour: every change that has it standing there by then fails
+    /// [`Self::clear`] (a clearance under that at any moment fails it).
+    fn target_held(
+        &self,
+        paths: &[RobotTrajectory],
+        i: usize,
+        target: JointAngles,
+        from: f64,
+        until: f64,
+    ) -> Option<(f64, usize)> {
+        let plane = self.plane;
+        let there = plane.capsule(i, target);
+        let floor = held_between(self.margin_mm, MIN_STEP_MM);
+        let nbrs = plane.neighbours(i);
+        let too_close =
+            |k: usize, t: f64| there.clearance(&plane.capsule(k, paths[k].at(t))) < floor;
+        if let Some(&k) = nbrs.iter().find(|&&k| too_close(k, f64::INFINITY)) {
+            return Some((f64::INFINITY, k));
+        }
+        let moving_until = nbrs.iter().map(|&k| paths[k].end_s()).fold(0.0, f64::max);
+        let last = (until.min(moving_until) / self.step_s).floor();
+        let first = (from / self.step_s).floor().max(0.0);
+        (first as u64..=last.max(first) as u64)
+            .rev()
+            .map(|k| k as f64 * self.step_s)
+            .find_map(|t| {
+                nbrs.iter()
+                    .find(|&&k| t < paths[k].end_s() && too_close(k, t))
+                    .map(|&k| (t, k))
+            })
     }
 
     /// Robot `i`'s fastest detour in space and time ([`detour`]) that
@@ -846,6 +893,33 @@ mod tests {
         assert_eq!(s.barring.take(), vec![1]);
         assert!(s.clear(&paths, 0, &paths[0], 0.0));
         assert!(s.barring.take().is_empty());
+    }
+
+    /// A neighbour over the target until it folds holds it: a finish
+    /// standing there before then fails the check, and is not checked.
+    #[test]
+    fn a_target_is_held_until_the_neighbour_over_it_folds() {
+        let (plane, paths, [target, _]) = held();
+        let g = &plane.geometry;
+        let s = shortener(&plane, &paths);
+        let (t, k) = s
+            .target_held(&paths, 0, target, 0.0, paths[0].end_s())
+            .expect("held");
+        assert_eq!(k, 1);
+        assert!(t >= 20.0 && t < paths[1].end_s(), "{t} s");
+        let early = finished(
+            &paths[0],
+            0.0,
+            target,
+            g.alpha_speed_dps,
+            g.beta_speed_dps,
+            Finish::Straight,
+        );
+        assert!(early.end_s() <= t);
+        assert!(!s.clear(&paths, 0, &early, 0.0));
+        // Once robot 1 is folded, nothing holds it.
+        let folded = paths[1].end_s();
+        assert_eq!(s.target_held(&paths, 0, target, folded, 100.0), None);
     }
 
     #[test]
