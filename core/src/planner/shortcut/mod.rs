@@ -156,7 +156,7 @@ pub(super) fn shorten(
                 let o = &mut outcomes[i];
                 let detours = may_detour(i, o);
                 if settled[i].as_ref().is_some_and(|(seen, detoured)| {
-                    seen.iter().all(|&(k, v)| version[k] == v) && (*detoured || !detours)
+                    unchanged(seen, &version) && (*detoured || !detours)
                 }) {
                     continue;
                 }
@@ -213,13 +213,8 @@ pub(super) fn shorten(
                     o.reason = None;
                     taken += 1;
                 }
-                settled[i] = (version[i] == tried).then(|| {
-                    let mut by = s.barring.take();
-                    by.sort_unstable();
-                    by.dedup();
-                    let seen = std::iter::once(i).chain(by).map(|k| (k, version[k]));
-                    (seen.collect(), detours)
-                });
+                settled[i] = (version[i] == tried)
+                    .then(|| (versions_of(i, &s.barring.take(), &version), detours));
             }
             passes += 1;
             if taken == before || passes == PASSES {
@@ -263,18 +258,28 @@ struct NoneFound {
 impl NoneFound {
     fn new(i: usize, by: &[usize], version: &[u64], due: f64) -> Self {
         Self {
-            versions: std::iter::once(i)
-                .chain(by.iter().copied())
-                .map(|k| (k, version[k]))
-                .collect(),
+            versions: versions_of(i, by, version),
             due,
         }
     }
 
     /// Whether a search now would find none too.
     fn holds(&self, version: &[u64], due: f64) -> bool {
-        self.due == due && self.versions.iter().all(|&(k, v)| version[k] == v)
+        self.due == due && unchanged(&self.versions, version)
     }
+}
+
+/// Robot `i`'s and the robots `by`'s versions now, each once.
+fn versions_of(i: usize, by: &[usize], version: &[u64]) -> Versions {
+    let mut robots: Vec<usize> = std::iter::once(i).chain(by.iter().copied()).collect();
+    robots.sort_unstable();
+    robots.dedup();
+    robots.into_iter().map(|k| (k, version[k])).collect()
+}
+
+/// Whether none of `seen`'s paths has changed since.
+fn unchanged(seen: &Versions, version: &[u64]) -> bool {
+    seen.iter().all(|&(k, v)| version[k] == v)
 }
 
 /// The bound on how fast any capsule point of a robot on `path` moves
@@ -874,21 +879,30 @@ mod tests {
         assert!(shortened[0].end_s() >= left_s);
     }
 
-    /// What bars a change is named, so that it is not tried again until
-    /// that robot's path changes; a change that keeps clear names nobody.
-    #[test]
-    fn the_robot_barring_a_change_is_named() {
-        let (plane, paths, [target, _]) = held();
+    /// Robot 0 of `held` going straight to `target` at once.
+    fn straight_at_once(
+        plane: &FocalPlane,
+        paths: &[RobotTrajectory],
+        target: JointAngles,
+    ) -> RobotTrajectory {
         let g = &plane.geometry;
-        let s = shortener(&plane, &paths);
-        let at_once = finished(
+        finished(
             &paths[0],
             0.0,
             target,
             g.alpha_speed_dps,
             g.beta_speed_dps,
             Finish::Straight,
-        );
+        )
+    }
+
+    /// What bars a change is named, so that it is not tried again until
+    /// that robot's path changes; a change that keeps clear names nobody.
+    #[test]
+    fn the_robot_barring_a_change_is_named() {
+        let (plane, paths, [target, _]) = held();
+        let s = shortener(&plane, &paths);
+        let at_once = straight_at_once(&plane, &paths, target);
         assert!(!s.clear(&paths, 0, &at_once, 0.0));
         assert_eq!(s.barring.take(), vec![1]);
         assert!(s.clear(&paths, 0, &paths[0], 0.0));
@@ -900,21 +914,13 @@ mod tests {
     #[test]
     fn a_target_is_held_until_the_neighbour_over_it_folds() {
         let (plane, paths, [target, _]) = held();
-        let g = &plane.geometry;
         let s = shortener(&plane, &paths);
         let (t, k) = s
             .target_held(&paths, 0, target, 0.0, paths[0].end_s())
             .expect("held");
         assert_eq!(k, 1);
         assert!(t >= 20.0 && t < paths[1].end_s(), "{t} s");
-        let early = finished(
-            &paths[0],
-            0.0,
-            target,
-            g.alpha_speed_dps,
-            g.beta_speed_dps,
-            Finish::Straight,
-        );
+        let early = straight_at_once(&plane, &paths, target);
         assert!(early.end_s() <= t);
         assert!(!s.clear(&paths, 0, &early, 0.0));
         // Once robot 1 is folded, nothing holds it.
