@@ -76,6 +76,36 @@ pub(super) fn first_loss(
     }
 }
 
+/// Whether `clearance(t)` (mm) is surely at least `margin_mm` at every
+/// moment from `t0` to `t1` (s), given its values `c0` and `c1` there:
+/// over any span the clearance is at least half the sum of its ends less
+/// how far the two things' points move in all within it (`moved(a, b)`,
+/// mm), and a span this does not settle is halved, at most `depth` times.
+/// A rounding hair over the margin is asked for, so that every sample
+/// [`first_loss`] could take in the span keeps the margin too: `true`
+/// gives the answer it would, with a few samples instead of one per
+/// stretch it could lose half the margin in. `false` proves nothing.
+pub(super) fn proven_clear(
+    (t0, c0): (f64, f64),
+    (t1, c1): (f64, f64),
+    depth: u32,
+    margin_mm: f64,
+    moved: &impl Fn(f64, f64) -> f64,
+    clearance: &impl Fn(f64) -> f64,
+) -> bool {
+    const HAIR_MM: f64 = 1e-9;
+    if (c0 + c1 - moved(t0, t1)) / 2.0 >= margin_mm + HAIR_MM {
+        return true;
+    }
+    if depth == 0 || c0.min(c1) < margin_mm {
+        return false;
+    }
+    let tm = (t0 + t1) / 2.0;
+    let cm = clearance(tm);
+    proven_clear((t0, c0), (tm, cm), depth - 1, margin_mm, moved, clearance)
+        && proven_clear((tm, cm), (t1, c1), depth - 1, margin_mm, moved, clearance)
+}
+
 #[cfg(test)]
 mod tests {
     #[cfg(target_arch = "wasm32")]
@@ -110,5 +140,26 @@ mod tests {
         let gap = |t: f64| 10.0 - t.min(4.0);
         assert!(keeps_margin(0.0, m, still, 5.5, 0.0, gap));
         assert!(!keeps_margin(0.0, m, still, 6.5, 0.0, gap));
+    }
+
+    /// Two points closing at 1 mm/s each, then keeping 1.5 mm apart from
+    /// 1 s to 3 s, then parting: a flat bottom the ends alone cannot see.
+    /// Halving proves a 1 mm margin once the spans are short enough, never
+    /// a margin over the least gap, and where it proves one, conservative
+    /// advancement keeps it too.
+    #[test]
+    fn halving_proves_a_margin_the_ends_cannot() {
+        let gap = |t: f64| 1.5 + 2.0 * ((t - 2.0).abs() - 1.0).max(0.0);
+        let moved = |a: f64, b: f64| 2.0 * (b - a);
+        let ends = ((0.0, gap(0.0)), (4.0, gap(4.0)));
+        let proven = |depth, margin| proven_clear(ends.0, ends.1, depth, margin, &moved, &gap);
+        assert!(!proven(2, 1.0));
+        assert!(proven(4, 1.0));
+        assert!(!proven(10, 1.6));
+        let m = Mover {
+            end_s: 4.0,
+            speed_mm_s: 1.0,
+        };
+        assert!(keeps_margin(0.0, m, m, 1.0, 0.0, gap));
     }
 }

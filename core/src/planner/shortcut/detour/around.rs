@@ -7,7 +7,7 @@ use std::cell::Cell;
 use glam::DVec2;
 
 use crate::collision::{Capsule, Circle};
-use crate::planner::sampling::{Mover, keeps_margin};
+use crate::planner::sampling::{Mover, keeps_margin, proven_clear};
 use crate::robot::JointAngles;
 use crate::trajectory::JointPath;
 
@@ -78,6 +78,10 @@ pub(super) struct Around<'a> {
 
 /// Steps per block of [`Around::blocks`].
 const BLOCK: u32 = 4;
+
+/// How many times [`Around::pair_clear`] halves a step to prove it clear
+/// before it samples it by conservative advancement.
+const PROOF_DEPTH: u32 = 6;
 
 impl<'a> Around<'a> {
     pub(super) fn new(w: &'a Others<'a>, i: usize, horizon: u32) -> Self {
@@ -233,7 +237,8 @@ impl<'a> Around<'a> {
         // all, so the clearance stays at least (c0 + c1 - moved) / 2.
         let g = &plane.geometry;
         let mine = g.arm_travel_mm((to.alpha - from.alpha).abs(), (to.beta - from.beta).abs());
-        let need = 2.0 * w.margin_mm + mine + self.travel[k as usize * self.nbrs.len() + j];
+        let theirs = self.travel[k as usize * self.nbrs.len() + j];
+        let need = 2.0 * w.margin_mm + mine + theirs;
         let (n0, n1) = (&self.at(k)[j], &self.at(k + 1)[j]);
         if c0.bound(n0) + c1.bound(n1) >= need {
             return true;
@@ -260,7 +265,7 @@ impl<'a> Around<'a> {
         // start at hand (the same bits): only a mover's is computed again.
         let bits = |a: JointAngles| (a.alpha.to_bits(), a.beta.to_bits());
         let n_start = bits(w.paths[n].at(t0));
-        keeps_margin(t0, me, them, w.margin_mm, MIN_STEP_MM, |t| {
+        let clearance = |t: f64| {
             let mine = if moving {
                 let s = ((t - t0) / STEP_S).clamp(0.0, 1.0);
                 plane.capsule(
@@ -280,7 +285,18 @@ impl<'a> Around<'a> {
                 plane.capsule(n, there)
             };
             mine.clearance(&theirs)
-        })
+        };
+        // Robot i turns at a steady rate over the step, the neighbour
+        // within its travel and its speed.
+        let moved = |a: f64, b: f64| mine * (b - a) / STEP_S + theirs.min(w.speed[n] * (b - a));
+        proven_clear(
+            (t0, e0),
+            (t1, e1),
+            PROOF_DEPTH,
+            w.margin_mm,
+            &moved,
+            &clearance,
+        ) || keeps_margin(t0, me, them, w.margin_mm, MIN_STEP_MM, clearance)
     }
 
     /// The safe intervals [first, last] (steps) of standing at `a` from
