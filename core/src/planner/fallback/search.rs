@@ -257,33 +257,6 @@ fn search_from(
     {
         return None;
     }
-    if COARSE.get() && !matches!(goal, Goal::Partly) {
-        for block in COARSE_BLOCKS {
-            let reachable = coarse_reachable(
-                block,
-                (a_lo, a_hi),
-                (b_lo, b_hi),
-                |ka, kb| clearance_of(capsule_at(ka, kb)),
-                |ka, kb| {
-                    goal_from(JointAngles::new(
-                        from.alpha + ka as f64 * GRID_DEG,
-                        from.beta + kb as f64 * GRID_DEG,
-                    ))
-                    .is_some()
-                },
-                |ka, kb| {
-                    heuristic(JointAngles::new(
-                        from.alpha + ka * GRID_DEG,
-                        from.beta + kb * GRID_DEG,
-                    ))
-                },
-                margin_mm - coarse_slack_mm(plane, block),
-            );
-            if !reachable {
-                return None;
-            }
-        }
-    }
     let start = ((-a_lo) + (-b_lo) * wa as i64) as usize;
     SCRATCH.with_borrow_mut(|scratch| {
         scratch.reset(wa * wb);
@@ -294,7 +267,48 @@ fn search_from(
             closed,
             open,
             touched,
+            seen,
         } = scratch;
+        if COARSE.get() && !matches!(goal, Goal::Partly) {
+            for block in COARSE_BLOCKS {
+                // The finest blocks are the search's own cells, their centres
+                // the cells' angles: their clearances are kept for it.
+                let mut clearance_at = |ka: f64, kb: f64| {
+                    if block > 1 {
+                        return clearance_of(capsule_at(ka, kb));
+                    }
+                    let c = (ka as i64 - a_lo) as usize + (kb as i64 - b_lo) as usize * wa;
+                    if state[c].is_nan() {
+                        state[c] = clearance_of(capsule_at(ka, kb));
+                        touched.push(c);
+                    }
+                    state[c]
+                };
+                let reachable = coarse_reachable(
+                    block,
+                    ((a_lo, a_hi), (b_lo, b_hi)),
+                    &mut clearance_at,
+                    |ka, kb| {
+                        goal_from(JointAngles::new(
+                            from.alpha + ka as f64 * GRID_DEG,
+                            from.beta + kb as f64 * GRID_DEG,
+                        ))
+                        .is_some()
+                    },
+                    |ka, kb| {
+                        heuristic(JointAngles::new(
+                            from.alpha + ka * GRID_DEG,
+                            from.beta + kb * GRID_DEG,
+                        ))
+                    },
+                    margin_mm - coarse_slack_mm(plane, block),
+                    seen,
+                );
+                if !reachable {
+                    return None;
+                }
+            }
+        }
         cost[start] = 0.0;
         state[start] = clearance(from);
         touched.push(start);
@@ -409,14 +423,17 @@ fn coarse_slack_mm(plane: &FocalPlane, block: i64) -> f64 {
 /// blocks; and the path ends on a cell within a step of the goal
 /// (`near_goal(ka, kb)`, whole cell offsets), whose block is searched
 /// for. So a fine path maps onto a block path that this finds.
+///
+/// The grid is given as its cells' offsets from the start, lowest and
+/// highest, in alpha and in beta; `seen` is working space.
 fn coarse_reachable(
     block: i64,
-    (a_lo, a_hi): (i64, i64),
-    (b_lo, b_hi): (i64, i64),
-    clearance: impl Fn(f64, f64) -> f64,
+    ((a_lo, a_hi), (b_lo, b_hi)): ((i64, i64), (i64, i64)),
+    mut clearance: impl FnMut(f64, f64) -> f64,
     near_goal: impl Fn(i64, i64) -> bool,
     towards: impl Fn(f64, f64) -> f64,
     floor_mm: f64,
+    seen: &mut Marks,
 ) -> bool {
     let blocks = |lo: i64, hi: i64| (hi - lo) / block + 1;
     let (na, nb) = (blocks(a_lo, a_hi), blocks(b_lo, b_hi));
@@ -427,9 +444,9 @@ fn coarse_reachable(
         (b0..=b1).any(|kb| (a0..=a1).any(|ka| near_goal(ka, kb)))
     };
     let start = ((-a_lo) / block, (-b_lo) / block);
-    let mut seen = vec![false; (na * nb) as usize];
+    seen.clear((na * nb) as usize);
     let index = |x: i64, y: i64| (x + y * na) as usize;
-    seen[index(start.0, start.1)] = true;
+    seen.mark(index(start.0, start.1));
     // Best first, nearest the goal (`towards`, fractional cell offsets):
     // the answer is the same in any order, and where it is yes this one
     // finds it soonest.
@@ -444,10 +461,10 @@ fn coarse_reachable(
         }
         for (dx, dy) in STEPS {
             let (nx, ny) = (x + dx, y + dy);
-            if nx < 0 || ny < 0 || nx >= na || ny >= nb || seen[index(nx, ny)] {
+            if nx < 0 || ny < 0 || nx >= na || ny >= nb || seen.seen(index(nx, ny)) {
                 continue;
             }
-            seen[index(nx, ny)] = true;
+            seen.mark(index(nx, ny));
             let ((a0, a1), (b0, b1)) = (span(a_lo, a_hi, nx), span(b_lo, b_hi, ny));
             let centre = ((a0 + a1) as f64 / 2.0, (b0 + b1) as f64 / 2.0);
             if clearance(centre.0, centre.1) >= floor_mm {
@@ -477,6 +494,40 @@ struct Scratch {
     open: BinaryHeap<(Reverse<Key>, usize)>,
     /// The cells evaluated (the only ones whose entries are set).
     touched: Vec<usize>,
+    /// The blocks the coarse pre-check has seen.
+    seen: Marks,
+}
+
+/// The blocks a coarse pre-check has seen, kept between checks: a check
+/// sees a few of up to 130,000 blocks, and a fresh array zeroed for each
+/// was 2 % of the instructions of `csa plan --layout hex:500 --seed 0`. A
+/// block is seen when its entry holds the current check's number.
+#[derive(Default)]
+struct Marks {
+    check: u32,
+    of: Vec<u32>,
+}
+
+impl Marks {
+    /// Ready for a check of `n` blocks, none seen.
+    fn clear(&mut self, n: usize) {
+        self.check = self.check.wrapping_add(1);
+        if self.check == 0 {
+            self.of.fill(0);
+            self.check = 1;
+        }
+        if self.of.len() < n {
+            self.of.resize(n, 0);
+        }
+    }
+
+    fn seen(&self, k: usize) -> bool {
+        self.of[k] == self.check
+    }
+
+    fn mark(&mut self, k: usize) {
+        self.of[k] = self.check;
+    }
 }
 
 impl Scratch {
