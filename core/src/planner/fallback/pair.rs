@@ -89,7 +89,7 @@ pub(super) fn retract_pair(
     // Whether robot r may step from `p` to `q` (clearances `cp`, `cq`),
     // the other standing at `other`.
     let edge_free = |r: usize, p: JointAngles, q: JointAngles, cp: f64, cq: f64, other| {
-        step_clear(p, q, cp, cq, margin_mm, |m| clearance(r, m, other))
+        step_clear(g, p, q, (cp, cq), margin_mm, |m| clearance(r, m, other))
     };
     let step_s = (GRID_DEG / g.alpha_speed_dps).max(GRID_DEG / g.beta_speed_dps);
     // Weighted A*: the search wants a way, not the shortest; the plain

@@ -16,7 +16,7 @@ use glam::DVec2;
 use crate::collision::Capsule;
 use crate::focal_plane::FocalPlane;
 use crate::kinematics::unit;
-use crate::robot::JointAngles;
+use crate::robot::{JointAngles, RobotGeometry};
 
 /// The joint-space grid step (degrees): an arm point moves at most 0.39 mm
 /// (22.4 mm from the alpha axis) per step, 0.65 mm on a diagonal.
@@ -199,7 +199,7 @@ fn search_from(
     let clearance = |a: JointAngles| clearance_of(plane.capsule(i, a));
     let cell_clearance = |ka: i64, kb: i64| clearance_of(capsule_at(ka as f64, kb as f64));
     let edge_free = |a: JointAngles, b: JointAngles, ca: f64, cb: f64| {
-        step_clear(a, b, ca, cb, margin_mm, clearance)
+        step_clear(g, a, b, (ca, cb), margin_mm, clearance)
     };
     // The cost of going straight from `a` to `b` (s): the slower joint
     // at full speed, plus the travel.
@@ -572,23 +572,39 @@ pub(super) fn steps(from: f64, min: f64, max: f64) -> (i64, i64) {
 /// near contact (an end closer than [`EDGE_CHECK_MM`]) the step's quarter
 /// points must keep `margin_mm`, or the smaller end clearance if less (a
 /// start inside the margin may only be left).
+///
+/// A quarter point is worked out only where the ends do not already
+/// prove it: the clearance at a fraction of the step is at least each
+/// end's less how far an arm point can move from that end
+/// ([`RobotGeometry::arm_travel_mm`] of the joints' turns), and a bound a
+/// rounding hair over what the point must keep gives the answer its
+/// clearance would (the same plans; `csa plan --layout hex:500 --seed 0`
+/// took 16.5e9 instructions before, 15.3e9 after).
 pub(super) fn step_clear(
+    g: &RobotGeometry,
     a: JointAngles,
     b: JointAngles,
-    ca: f64,
-    cb: f64,
+    (ca, cb): (f64, f64),
     margin_mm: f64,
     clearance: impl Fn(JointAngles) -> f64,
 ) -> bool {
-    ca.min(cb) >= EDGE_CHECK_MM
-        || (1..4).all(|k| {
-            let s = f64::from(k) / 4.0;
-            let p = JointAngles::new(
-                a.alpha + s * (b.alpha - a.alpha),
-                a.beta + s * (b.beta - a.beta),
-            );
-            clearance(p) >= margin_mm.min(ca).min(cb)
-        })
+    const HAIR_MM: f64 = 1e-9;
+    if ca.min(cb) >= EDGE_CHECK_MM {
+        return true;
+    }
+    let keep = margin_mm.min(ca).min(cb);
+    let moved = g.arm_travel_mm((b.alpha - a.alpha).abs(), (b.beta - a.beta).abs());
+    (1..4).all(|k| {
+        let s = f64::from(k) / 4.0;
+        if (ca - s * moved).max(cb - (1.0 - s) * moved) >= keep + HAIR_MM {
+            return true;
+        }
+        let p = JointAngles::new(
+            a.alpha + s * (b.alpha - a.alpha),
+            a.beta + s * (b.beta - a.beta),
+        );
+        clearance(p) >= keep
+    })
 }
 
 /// A cell's priority for the heap: its estimated total cost `f` (s), ties
@@ -670,6 +686,69 @@ mod tests {
         assert!(
             failed > 5 && failed < searches,
             "{failed} of {searches} failed"
+        );
+    }
+
+    /// The step check works out only the quarter points its ends do not
+    /// prove, and answers as checking every one does: near contact, on
+    /// crowded configurations (every other robot at its target), steps
+    /// that keep clear and steps that do not (with a margin near the
+    /// clearances, or an end inside it).
+    #[test]
+    fn the_step_check_agrees_with_every_quarter_point() {
+        let plane = FocalPlane::bench19();
+        let g = &plane.geometry;
+        let (mut near, mut barred) = (0, 0);
+        for (seed, margin) in [(0, 0.1_f64), (1, 0.1), (2, 0.6)] {
+            let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
+            let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
+            let targets = a.final_configuration().angles;
+            for i in 0..plane.len() {
+                let clearance = |a: JointAngles| {
+                    let c = plane.capsule(i, a);
+                    let robots = plane
+                        .neighbours(i)
+                        .iter()
+                        .map(|&k| c.clearance(&plane.capsule(k, targets[k])));
+                    let posts = plane
+                        .fiducials_near(i)
+                        .iter()
+                        .map(|&f| c.clearance_to_circle(&plane.fiducials[f].circle));
+                    robots.chain(posts).fold(f64::INFINITY, f64::min)
+                };
+                for (da, db) in (-10..=10).flat_map(|x| (-10..=10).map(move |y| (x, y))) {
+                    let from = JointAngles::new(
+                        targets[i].alpha + f64::from(da) * 3.0,
+                        targets[i].beta + f64::from(db) * 3.0,
+                    );
+                    for (sa, sb) in STEPS {
+                        let to = JointAngles::new(
+                            from.alpha + sa as f64 * GRID_DEG,
+                            from.beta + sb as f64 * GRID_DEG,
+                        );
+                        let (ca, cb) = (clearance(from), clearance(to));
+                        if ca.min(cb) >= EDGE_CHECK_MM {
+                            continue;
+                        }
+                        let every = (1..4).all(|k| {
+                            let s = f64::from(k) / 4.0;
+                            let p = JointAngles::new(
+                                from.alpha + s * (to.alpha - from.alpha),
+                                from.beta + s * (to.beta - from.beta),
+                            );
+                            clearance(p) >= margin.min(ca).min(cb)
+                        });
+                        let checked = step_clear(g, from, to, (ca, cb), margin, clearance);
+                        assert_eq!(checked, every, "seed {seed} robot {i}: {from:?} to {to:?}");
+                        near += 1;
+                        barred += usize::from(!every);
+                    }
+                }
+            }
+        }
+        assert!(
+            near > 100 && barred > 0,
+            "{near} steps near contact, {barred} barred"
         );
     }
 
