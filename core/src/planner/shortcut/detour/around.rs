@@ -39,14 +39,16 @@ impl Standing {
         self.mid.distance(other.mid) - self.reach - other.reach
     }
 
-    /// Whether the clearance to `other` is at least `keep` (mm), and the
-    /// clearance where the quick bound did not tell.
-    fn keeps(&self, other: &Standing, keep: f64) -> (bool, Option<f64>) {
-        if self.bound(other) >= keep {
-            return (true, None);
+    /// Whether the clearance to `other` is at least `keep` (mm), the
+    /// clearance where the quick bound did not tell, and the best lower
+    /// bound of it at hand (mm).
+    fn keeps(&self, other: &Standing, keep: f64) -> (bool, Option<f64>, f64) {
+        let bound = self.bound(other);
+        if bound >= keep {
+            return (true, None, bound);
         }
         let e = self.capsule.clearance(&other.capsule);
-        (e >= keep, Some(e))
+        (e >= keep, Some(e), e)
     }
 }
 
@@ -78,6 +80,10 @@ pub(super) struct Around<'a> {
 
 /// Steps per block of [`Around::blocks`].
 const BLOCK: u32 = 4;
+
+/// A rounding hair (mm): a clearance bound this much over what must be
+/// kept proves it of the clearance worked out too.
+const HAIR_MM: f64 = 1e-9;
 
 /// How many times [`Around::pair_clear`] halves a step to prove it clear
 /// before it samples it by conservative advancement.
@@ -327,10 +333,21 @@ impl<'a> Around<'a> {
                 }
                 // A wait over step k keeps the margin where the capsule
                 // keeps `keep` at both ends (each end's clearance worked
-                // out once, and handed on).
+                // out once, and handed on). Over the step only the
+                // neighbour moves, by at most its travel: the clearance
+                // after it is at least the one before less that, and where
+                // that keeps `keep` by a rounding hair nothing is worked
+                // out (a neighbour standing still is checked once).
                 let mut end = c.keeps(&self.at(first)[j], keep);
+                let mut floor = end.2;
                 for k in first..(first + BLOCK).min(last) {
-                    let next = c.keeps(&self.at(k + 1)[j], keep);
+                    floor -= self.travel[k as usize * self.nbrs.len() + j];
+                    let next = if floor >= keep + HAIR_MM {
+                        (true, None, floor)
+                    } else {
+                        c.keeps(&self.at(k + 1)[j], keep)
+                    };
+                    floor = next.2;
                     if ok[k as usize]
                         && !(end.0 && next.0)
                         && !self.pair_clear((a, c), (a, c), k, j, [end.1, next.1])
