@@ -76,6 +76,11 @@ pub(super) fn first_loss(
     }
 }
 
+/// A rounding hair (mm): a bound of a clearance this much over what the
+/// clearance must keep proves it of the clearance as worked out too
+/// (their rounding errors are some 1e-15 mm at these sizes).
+pub(super) const HAIR_MM: f64 = 1e-9;
+
 /// Whether `clearance(t)` (mm) is surely at least `margin_mm` at every
 /// moment from `t0` to `t1` (s), given its values `c0` and `c1` there:
 /// over any span the clearance is at least half the sum of its ends less
@@ -93,7 +98,6 @@ pub(super) fn proven_clear(
     moved: &impl Fn(f64, f64) -> f64,
     clearance: &impl Fn(f64) -> f64,
 ) -> bool {
-    const HAIR_MM: f64 = 1e-9;
     if (c0 + c1 - moved(t0, t1)) / 2.0 >= margin_mm + HAIR_MM {
         return true;
     }

@@ -16,6 +16,7 @@ use glam::DVec2;
 use crate::collision::Capsule;
 use crate::focal_plane::FocalPlane;
 use crate::kinematics::unit;
+use crate::planner::sampling::HAIR_MM;
 use crate::robot::{JointAngles, RobotGeometry};
 
 /// The joint-space grid step (degrees): an arm point moves at most 0.39 mm
@@ -588,7 +589,6 @@ pub(super) fn step_clear(
     margin_mm: f64,
     clearance: impl Fn(JointAngles) -> f64,
 ) -> bool {
-    const HAIR_MM: f64 = 1e-9;
     if ca.min(cb) >= EDGE_CHECK_MM {
         return true;
     }

@@ -7,7 +7,7 @@ use std::cell::Cell;
 use glam::DVec2;
 
 use crate::collision::{Capsule, Circle};
-use crate::planner::sampling::{Mover, keeps_margin, proven_clear};
+use crate::planner::sampling::{HAIR_MM, Mover, keeps_margin, proven_clear};
 use crate::robot::JointAngles;
 use crate::trajectory::JointPath;
 
@@ -80,10 +80,6 @@ pub(super) struct Around<'a> {
 
 /// Steps per block of [`Around::blocks`].
 const BLOCK: u32 = 4;
-
-/// A rounding hair (mm): a clearance bound this much over what must be
-/// kept proves it of the clearance worked out too.
-const HAIR_MM: f64 = 1e-9;
 
 /// How many times [`Around::pair_clear`] halves a step to prove it clear
 /// before it samples it by conservative advancement.
