@@ -502,11 +502,13 @@ struct Scratch {
 /// The blocks a coarse pre-check has seen, kept between checks: a check
 /// sees a few of up to 130,000 blocks, and a fresh array zeroed for each
 /// was 2 % of the instructions of `csa plan --layout hex:500 --seed 0`. A
-/// block is seen when its entry holds the current check's number.
+/// block is seen when its entry holds the current check's number; a
+/// byte, cleared once every 255 checks (with 4 bytes, 0.9 MiB more peak
+/// heap at 19 robots).
 #[derive(Default)]
 struct Marks {
-    check: u32,
-    of: Vec<u32>,
+    check: u8,
+    of: Vec<u8>,
 }
 
 impl Marks {
