@@ -239,8 +239,8 @@ impl<'a> Around<'a> {
         // all, so the clearance stays at least (c0 + c1 - moved) / 2.
         let g = &plane.geometry;
         let mine = g.arm_travel_mm((to.alpha - from.alpha).abs(), (to.beta - from.beta).abs());
-        let theirs = self.travel[k as usize * self.nbrs.len() + j];
-        let need = 2.0 * w.margin_mm + mine + theirs;
+        let their_travel = self.travel[k as usize * self.nbrs.len() + j];
+        let need = 2.0 * w.margin_mm + mine + their_travel;
         let (n0, n1) = (&self.at(k)[j], &self.at(k + 1)[j]);
         if c0.bound(n0) + c1.bound(n1) >= need {
             return true;
@@ -290,7 +290,8 @@ impl<'a> Around<'a> {
         };
         // Robot i turns at a steady rate over the step, the neighbour
         // within its travel and its speed.
-        let moved = |a: f64, b: f64| mine * (b - a) / STEP_S + theirs.min(w.speed[n] * (b - a));
+        let moved =
+            |a: f64, b: f64| mine * (b - a) / STEP_S + their_travel.min(w.speed[n] * (b - a));
         proven_clear(
             (t0, e0),
             (t1, e1),
