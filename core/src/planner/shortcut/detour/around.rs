@@ -39,16 +39,17 @@ impl Standing {
         self.mid.distance(other.mid) - self.reach - other.reach
     }
 
-    /// Whether the clearance to `other` is at least `keep` (mm), the
-    /// clearance where the quick bound did not tell, and the best lower
-    /// bound of it at hand (mm).
-    fn keeps(&self, other: &Standing, keep: f64) -> (bool, Option<f64>, f64) {
+    /// A lower bound of the clearance to `other` (mm), and the clearance
+    /// itself where the quick bound is under `keep` (mm): the bound is
+    /// then the clearance, so it keeps `keep` exactly where the clearance
+    /// does.
+    fn bounded(&self, other: &Standing, keep: f64) -> (f64, Option<f64>) {
         let bound = self.bound(other);
         if bound >= keep {
-            return (true, None, bound);
+            return (bound, None);
         }
         let e = self.capsule.clearance(&other.capsule);
-        (e >= keep, Some(e), e)
+        (e, Some(e))
     }
 }
 
@@ -335,18 +336,16 @@ impl<'a> Around<'a> {
                 // after it is at least the one before less that, and where
                 // that keeps `keep` by a rounding hair nothing is worked
                 // out (a neighbour standing still is checked once).
-                let mut end = c.keeps(&self.at(first)[j], keep);
-                let mut floor = end.2;
+                let mut end = c.bounded(&self.at(first)[j], keep);
                 for k in first..(first + BLOCK).min(last) {
-                    floor -= self.travel[k as usize * self.nbrs.len() + j];
+                    let floor = end.0 - self.travel[k as usize * self.nbrs.len() + j];
                     let next = if floor >= keep + HAIR_MM {
-                        (true, None, floor)
+                        (floor, None)
                     } else {
-                        c.keeps(&self.at(k + 1)[j], keep)
+                        c.bounded(&self.at(k + 1)[j], keep)
                     };
-                    floor = next.2;
                     if ok[k as usize]
-                        && !(end.0 && next.0)
+                        && end.0.min(next.0) < keep
                         && !self.pair_clear((a, c), (a, c), k, j, [end.1, next.1])
                     {
                         ok[k as usize] = false;
