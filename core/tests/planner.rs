@@ -137,11 +137,54 @@ fn bench_scenarios_plan_safely() {
 
 /// Bench seed `seed`, planned directly with `params`.
 fn bench_plan(seed: u64, params: &CapfParams) -> csa_core::planner::Plan {
+    bench_plan_with(seed, Coordination::Direct, params).0
+}
+
+/// Bench seed `seed`, planned with `coordination` and `params`, and its
+/// targets.
+fn bench_plan_with(
+    seed: u64,
+    coordination: Coordination,
+    params: &CapfParams,
+) -> (csa_core::planner::Plan, Configuration) {
     let plane = FocalPlane::bench19();
     let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
     let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
     let targets = a.final_configuration();
-    plan(&plane, &s.start, &targets, Coordination::Direct, params).unwrap()
+    let p = plan(&plane, &s.start, &targets, coordination, params).unwrap();
+    (p, targets)
+}
+
+#[test]
+fn two_phase_field_counts_every_robot_it_brings_in() {
+    // The second phase starts where the fold stopped, so a robot whose
+    // fold the field left short can still reach its target in it: it has
+    // arrived, by the field (bench seeds 0, 3, 4 and 5 have such robots;
+    // they were once counted short, and the fallback then moved them).
+    let params = CapfParams {
+        fallback: false,
+        straight_finish: false,
+        ..CapfParams::default()
+    };
+    let mut on_target_count = 0;
+    for seed in [0, 3, 4, 5] {
+        let (p, targets) = bench_plan_with(seed, Coordination::TwoPhase, &params);
+        assert!(p.verification.ok, "{:?}", p.verification.violations);
+        for (i, r) in p.outcome.robots.iter().enumerate() {
+            let end = p.trajectory.robots[i].at(f64::INFINITY);
+            let on_target = (end.alpha - targets.angles[i].alpha).abs() < 0.01
+                && (end.beta - targets.angles[i].beta).abs() < 0.01;
+            on_target_count += usize::from(on_target);
+            assert_eq!(r.arrived, on_target, "seed {seed} robot {}", r.robot);
+            assert_eq!(r.by_field, on_target, "seed {seed} robot {}", r.robot);
+            assert_eq!(r.reason.is_none(), on_target, "seed {seed}: {r:?}");
+        }
+        assert_eq!(
+            p.outcome.arrived,
+            p.outcome.robots.iter().filter(|r| r.arrived).count()
+        );
+    }
+    assert!(on_target_count > 0);
 }
 
 #[test]

@@ -350,17 +350,21 @@ pub fn plan(
                     beta: join(a.beta, b.beta, offset),
                 })
                 .collect();
+            // The second phase starts where the fold stopped, so a robot
+            // it brings in has arrived whether or not its fold was
+            // finished (counting only finished folds sent robots already
+            // on their targets to the fallback: bench seeds 0, 3, 4, 5).
             let outcomes = fold
                 .outcomes
                 .iter()
                 .zip(go.outcomes)
                 .map(|(f, g)| RobotOutcome {
                     robot: g.robot,
-                    arrived: f.arrived && g.arrived,
+                    arrived: g.arrived,
                     arrival_s: offset + g.arrival_s,
                     oscillations: f.oscillations + g.oscillations,
                     path_deg: f.path_deg + g.path_deg,
-                    by_field: f.arrived && g.arrived,
+                    by_field: g.arrived,
                     reason: None,
                 })
                 .collect();
