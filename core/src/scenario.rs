@@ -78,13 +78,20 @@ impl ScenarioSpec {
 }
 
 /// The largest distance from the origin to a robot's base (mm): 44.8 on the
-/// bench, the paper's r_max.
+/// bench, the paper's r_max. A plane whose only robot stands at the origin
+/// (`hex:1`) has no such disc; there it is the robot's reach, so that a
+/// lone robot's targets are drawn over what it can reach.
 pub fn plane_radius_mm(plane: &FocalPlane) -> f64 {
-    plane
+    let radius = plane
         .robots
         .iter()
         .map(|r| r.base.length())
-        .fold(0.0, f64::max)
+        .fold(0.0, f64::max);
+    if radius > 0.0 {
+        radius
+    } else {
+        plane.geometry.max_reach_mm()
+    }
 }
 
 /// A drawn scenario.

@@ -152,6 +152,26 @@ fn scenario_targets_admit_a_complete_assignment() {
 }
 
 #[test]
+fn a_lone_robot_gets_scenarios_over_its_reach() {
+    // One robot at the origin: the paper's disc through the outermost
+    // bases has no radius, so its targets are drawn over its reach.
+    let plane = FocalPlane::new(&Layout::hex(1, 22.4), RobotGeometry::paper_bench());
+    let reach = plane.geometry.max_reach_mm();
+    for seed in 0..20 {
+        for spec in [
+            ScenarioSpec::uniform(&plane, seed),
+            ScenarioSpec::normal(&plane, seed),
+        ] {
+            let s = Scenario::generate(&plane, &spec).unwrap();
+            assert_eq!(s.targets.len(), 1);
+            assert!(s.targets[0].pos.length() <= reach + 1e-9);
+            let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
+            assert_eq!(a.assigned, 1, "seed {seed}");
+        }
+    }
+}
+
+#[test]
 fn disabled_far_side_constraint_and_orphans() {
     let layout = Layout::bench19()
         .with_kind(&[1], SiteKind::Disabled)
