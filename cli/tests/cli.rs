@@ -14,10 +14,15 @@ fn csa(args: &[&str]) -> (i32, String, String) {
     )
 }
 
-fn temp_file(name: &str, text: &str) -> std::path::PathBuf {
-    let path = std::env::temp_dir().join(format!("csa-cli-{}-{name}", std::process::id()));
-    std::fs::write(&path, text).unwrap();
-    path
+/// A file named `...-name` holding `text`, removed when the test ends.
+fn temp_file(name: &str, text: &str) -> tempfile::TempPath {
+    let file = tempfile::Builder::new()
+        .prefix("csa-cli-")
+        .suffix(&format!("-{name}"))
+        .tempfile()
+        .unwrap();
+    std::fs::write(file.path(), text).unwrap();
+    file.into_temp_path()
 }
 
 #[test]
@@ -86,12 +91,12 @@ fn assign_prints_the_fields_users_script_against() {
     assert!(v["source"]["fingerprint"].as_str().unwrap().len() == 16);
 }
 
-/// A fresh directory for one test's files.
-fn temp_dir(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("csa-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh directory for one test's files, removed when the test ends.
+fn temp_dir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("csa-cli-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 /// A results file's records without their wall-clock times, in suite order.
@@ -112,7 +117,8 @@ fn records(path: &std::path::Path) -> Vec<serde_json::Value> {
 
 #[test]
 fn plan_prints_the_fields_users_script_against_and_its_file_checks() {
-    let dir = temp_dir("plan");
+    let tmp = temp_dir("plan");
+    let dir = tmp.path();
     let out = dir.join("plan.json");
     let fps = dir.join("moves.json");
     let (code, stdout, err) = csa(&[
@@ -212,7 +218,8 @@ fn plan_prints_the_fields_users_script_against_and_its_file_checks() {
 
 #[test]
 fn an_interrupted_experiment_resumes_to_the_uninterrupted_results() {
-    let dir = temp_dir("resume");
+    let tmp = temp_dir("resume");
+    let dir = tmp.path();
     let whole = dir.join("whole.jsonl");
     let cut = dir.join("cut.jsonl");
     let run = |out: &std::path::Path| {
@@ -292,7 +299,8 @@ fn an_interrupted_experiment_resumes_to_the_uninterrupted_results() {
 
 #[test]
 fn two_shards_merged_equal_the_unsplit_run() {
-    let dir = temp_dir("shards");
+    let tmp = temp_dir("shards");
+    let dir = tmp.path();
     let path = |name: &str| dir.join(name).to_str().unwrap().to_string();
     let experiment = |extra: &[&str], out: &str| {
         let seed = if extra.contains(&"--seed") {
@@ -378,7 +386,8 @@ fn two_shards_merged_equal_the_unsplit_run() {
 
 #[test]
 fn experiment_inputs_are_checked_before_any_file_is_written() {
-    let dir = temp_dir("inputs");
+    let tmp = temp_dir("inputs");
+    let dir = tmp.path();
     let out = dir.join("x.jsonl");
     for (args, message) in [
         (vec!["experiment", "tables"], "unknown suite"),
@@ -421,7 +430,8 @@ fn experiment_inputs_are_checked_before_any_file_is_written() {
 
 #[test]
 fn the_experiment_envelope_keeps_adjacent_targets_apart() {
-    let dir = temp_dir("envelope");
+    let tmp = temp_dir("envelope");
+    let dir = tmp.path();
     let held = |extra: &[&str], name: &str| {
         let out = dir.join(name);
         let mut args = vec![
@@ -515,12 +525,13 @@ fn every_subcommand_help_has_an_example() {
 
 #[test]
 fn the_slurm_scripts_run_shards_and_merge_them() {
-    let dir = temp_dir("slurm");
+    let tmp = temp_dir("slurm");
+    let dir = tmp.path();
     let scripts = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/slurm");
     let script = |name: &str, task: Option<u32>| {
         let mut c = Command::new("bash");
         c.arg(scripts.join(name))
-            .current_dir(&dir)
+            .current_dir(dir)
             .env("CSA", env!("CARGO_BIN_EXE_csa"))
             .env("SUITE", "coordination")
             .env("TRIALS", "2")
