@@ -36,6 +36,7 @@ use crate::robot::JointAngles;
 use crate::trajectory::RobotTrajectory;
 
 mod attempt;
+mod memo;
 mod pair;
 mod retract;
 mod search;
@@ -110,6 +111,7 @@ pub(crate) fn resolve(
     limits: Limits,
 ) -> Report {
     let n = plane.len();
+    let _memo = memo::install(n);
     let mut r = Resolver {
         plane,
         targets,

@@ -19,6 +19,8 @@ use crate::kinematics::unit;
 use crate::planner::sampling::HAIR_MM;
 use crate::robot::{JointAngles, RobotGeometry};
 
+use super::memo;
+
 /// The joint-space grid step (degrees): an arm point moves at most 0.39 mm
 /// (22.4 mm from the alpha axis) per step, 0.65 mm on a diagonal.
 pub(super) const GRID_DEG: f64 = 1.0;
@@ -109,7 +111,8 @@ pub(super) fn reachable_without(
 /// every other robot (but `absent`) standing at `angles`. Cells must keep
 /// `margin_mm` from every neighbour and fiducial (the start cell is exempt:
 /// it may already be closer, and the search then only leaves it). Cost:
-/// time at full speed.
+/// time at full speed. Within a `resolve`, the answer of an earlier search
+/// that this one would repeat is taken instead ([`memo`]).
 fn search_from(
     plane: &FocalPlane,
     i: usize,
@@ -117,6 +120,73 @@ fn search_from(
     goal: Goal,
     margin_mm: f64,
     absent: &[usize],
+) -> Option<Vec<JointAngles>> {
+    if !memo::installed() {
+        return searched(plane, i, angles, goal, margin_mm, absent).0;
+    }
+    let question = memo::Question {
+        robot: i,
+        from: memo::bits(angles[i]),
+        goal: goal.into(),
+        margin: margin_mm.to_bits(),
+        absent: absent.to_vec(),
+        coarse: COARSE.get(),
+    };
+    let disc_of = |k: usize, a: JointAngles| memo::disc(&plane.capsule(k, a));
+    if let Some(answer) = memo::recall(&question, |k| angles[k], disc_of) {
+        // The argument checked where it is cheap to (tests).
+        debug_assert!(
+            answer == searched(plane, i, angles, goal, margin_mm, absent).0,
+            "robot {i}: a remembered answer that the search does not give"
+        );
+        return answer;
+    }
+    let (answer, seen) = searched(plane, i, angles, goal, margin_mm, absent);
+    memo::remember(question, seen, &answer);
+    answer
+}
+
+/// [`search_from`]'s search, and how it saw each neighbour
+/// ([`memo::Seen`]).
+fn searched(
+    plane: &FocalPlane,
+    i: usize,
+    angles: &[JointAngles],
+    goal: Goal,
+    margin_mm: f64,
+    absent: &[usize],
+) -> (Option<Vec<JointAngles>>, Vec<memo::Seen>) {
+    let nbrs: Vec<usize> = plane
+        .neighbours(i)
+        .iter()
+        .copied()
+        .filter(|k| !absent.contains(k))
+        .collect();
+    let slack = vec![std::cell::Cell::new(f64::INFINITY); nbrs.len()];
+    let answer = search_grid(plane, i, angles, goal, margin_mm, &nbrs, &slack);
+    let seen = nbrs
+        .iter()
+        .zip(&slack)
+        .map(|(&k, slack)| memo::Seen {
+            robot: k,
+            angles: angles[k],
+            slack_mm: slack.get(),
+        })
+        .collect();
+    (answer, seen)
+}
+
+/// The search itself, among the neighbours `nbrs` (the others absent);
+/// `slack` (mm, one per neighbour, lowered here): how far each one's
+/// bounding disc stayed outside the bound that lets it into a clearance.
+fn search_grid(
+    plane: &FocalPlane,
+    i: usize,
+    angles: &[JointAngles],
+    goal: Goal,
+    margin_mm: f64,
+    nbrs: &[usize],
+    slack: &[std::cell::Cell<f64>],
 ) -> Option<Vec<JointAngles>> {
     let g = &plane.geometry;
     let from = angles[i];
@@ -136,16 +206,12 @@ fn search_from(
     // bound (centre distance less half lengths) skip the exact distance for
     // everything not near; most cells are far from most neighbours.
     let cap = EDGE_CHECK_MM.max(margin_mm) + 0.5;
-    let bounds =
-        |seg: crate::collision::Segment| ((seg.a + seg.b) * 0.5, 0.5 * (seg.b - seg.a).length());
-    let others: Vec<_> = plane
-        .neighbours(i)
+    let others: Vec<_> = nbrs
         .iter()
-        .filter(|k| !absent.contains(k))
         .map(|&k| {
             let c = plane.capsule(k, angles[k]);
-            let (mid, half) = bounds(c.segment);
-            (c, mid, half + c.radius_mm)
+            let (mid, reach) = memo::disc(&c);
+            (c, mid, reach)
         })
         .collect();
     let fiducials: Vec<_> = plane
@@ -185,12 +251,17 @@ fn search_from(
         radius_mm: g.collision_buffer_mm,
     };
     let clearance_of = |c: Capsule| {
-        let (mid, half) = bounds(c.segment);
-        let reach = half + c.radius_mm + cap;
+        let (mid, reach) = memo::disc(&c);
+        let reach = reach + cap;
         let robots = others
             .iter()
-            .filter(|(_, m, r)| mid.distance(*m) < reach + r)
-            .map(|(o, _, _)| c.clearance(o));
+            .zip(slack)
+            .filter(|((_, m, r), slack)| {
+                let d = mid.distance(*m);
+                slack.set(slack.get().min(d - (reach + r)));
+                d < reach + r
+            })
+            .map(|((o, _, _), _)| c.clearance(o));
         let posts = fiducials
             .iter()
             .filter(|f| mid.distance(f.centre) < reach + f.radius_mm)
@@ -689,6 +760,72 @@ mod tests {
             failed > 5 && failed < searches,
             "{failed} of {searches} failed"
         );
+    }
+
+    /// A remembered answer is taken only where the search would give it:
+    /// a neighbour that stayed well clear of every clearance the search
+    /// worked out may move a little (the answer stands, and is the
+    /// search's own); one that was let into a clearance may not move at
+    /// all. Retractions from crowded configurations (every robot at its
+    /// target).
+    #[test]
+    fn a_remembered_answer_is_the_searchs_own() {
+        let plane = FocalPlane::bench19();
+        let margin: f64 = 0.1;
+        let _memo = memo::install(plane.len());
+        let (mut far, mut near) = (0, 0);
+        for seed in 0..4 {
+            let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
+            let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
+            let targets = a.final_configuration().angles;
+            for i in 0..plane.len() {
+                let question = memo::Question {
+                    robot: i,
+                    from: memo::bits(targets[i]),
+                    goal: Goal::Retracted.into(),
+                    margin: margin.to_bits(),
+                    absent: Vec::new(),
+                    coarse: true,
+                };
+                let (answer, seen) = searched(&plane, i, &targets, Goal::Retracted, margin, &[]);
+                memo::remember(question.clone(), seen.clone(), &answer);
+                let recall = |angles: &[JointAngles]| {
+                    memo::recall(
+                        &question,
+                        |k| angles[k],
+                        |k, a| memo::disc(&plane.capsule(k, a)),
+                    )
+                };
+                assert_eq!(
+                    recall(&targets),
+                    Some(answer.clone()),
+                    "seed {seed} robot {i}"
+                );
+                for n in &seen {
+                    // A turn of 0.05 degrees moves an arm point 0.02 mm at most.
+                    let mut moved = targets.clone();
+                    let alpha = moved[n.robot].alpha;
+                    moved[n.robot].alpha = if alpha < 359.0 {
+                        alpha + 0.05
+                    } else {
+                        alpha - 0.05
+                    };
+                    let recalled = recall(&moved);
+                    let fresh = searched(&plane, i, &moved, Goal::Retracted, margin, &[]).0;
+                    if let Some(r) = &recalled {
+                        assert_eq!(*r, fresh, "seed {seed} robot {i} neighbour {}", n.robot);
+                    }
+                    if n.slack_mm > 0.1 {
+                        assert!(recalled.is_some(), "seed {seed} robot {i}: {}", n.slack_mm);
+                        far += 1;
+                    } else if n.slack_mm < 0.0 {
+                        assert!(recalled.is_none(), "seed {seed} robot {i}: {}", n.slack_mm);
+                        near += 1;
+                    }
+                }
+            }
+        }
+        assert!(far > 20 && near > 20, "{far} far, {near} near");
     }
 
     /// The step check works out only the quarter points its ends do not
