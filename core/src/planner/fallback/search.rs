@@ -77,11 +77,11 @@ pub(super) enum Goal {
 /// Robot `i`'s path to `goal`, every other robot standing at `angles`
 /// (see [`search_from`]).
 ///
-/// Not remembered between calls: a memo of the last answer per robot,
-/// goal and the angles of the robot and its neighbours was kept here,
-/// and on 30 bench scenarios and `hex:500` and `hex:2000` plans it
-/// answered none of 25,000 searches (the waves of the fallback always
-/// move something first).
+/// A memo keyed on the angles of the robot and all its neighbours
+/// answered none of 25,000 searches on 30 bench scenarios and `hex:500`
+/// and `hex:2000` plans (the waves of the fallback always move something
+/// first); [`memo`] asks only that the neighbours the search read stand
+/// still.
 pub(super) fn search(
     plane: &FocalPlane,
     i: usize,
