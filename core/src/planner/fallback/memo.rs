@@ -58,22 +58,44 @@ pub(super) struct Seen {
 #[derive(Clone, PartialEq)]
 pub(super) struct Question {
     /// The robot searched.
-    pub robot: usize,
+    robot: usize,
     /// Its pose, to the bit.
-    pub from: (u64, u64),
+    from: (u64, u64),
     /// The goal, to the bit.
-    pub goal: GoalBits,
+    goal: GoalBits,
     /// The margin (mm), to the bit.
-    pub margin: u64,
+    margin: u64,
     /// The neighbours left out of it.
-    pub absent: Vec<usize>,
+    absent: Vec<usize>,
     /// Whether the coarse pre-check ran.
-    pub coarse: bool,
+    coarse: bool,
+}
+
+impl Question {
+    /// Robot `robot`'s search from `from` to `goal`, keeping `margin_mm`
+    /// (mm), with `absent` left out and the coarse pre-check run or not.
+    pub(super) fn of(
+        robot: usize,
+        from: JointAngles,
+        goal: Goal,
+        margin_mm: f64,
+        absent: &[usize],
+        coarse: bool,
+    ) -> Self {
+        Self {
+            robot,
+            from: bits(from),
+            goal: goal.into(),
+            margin: margin_mm.to_bits(),
+            absent: absent.to_vec(),
+            coarse,
+        }
+    }
 }
 
 /// A [`Goal`] with its angles as bits, to compare exactly.
 #[derive(Clone, Copy, PartialEq)]
-pub(super) enum GoalBits {
+enum GoalBits {
     Exact(u64, u64),
     Retracted,
     FoldTowards(u64),
@@ -92,7 +114,7 @@ impl From<Goal> for GoalBits {
 }
 
 /// Angles to the bit.
-pub(super) fn bits(a: JointAngles) -> (u64, u64) {
+fn bits(a: JointAngles) -> (u64, u64) {
     (a.alpha.to_bits(), a.beta.to_bits())
 }
 

@@ -9,7 +9,7 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 
 use glam::DVec2;
 
@@ -124,14 +124,7 @@ fn search_from(
     if !memo::installed() {
         return searched(plane, i, angles, goal, margin_mm, absent).0;
     }
-    let question = memo::Question {
-        robot: i,
-        from: memo::bits(angles[i]),
-        goal: goal.into(),
-        margin: margin_mm.to_bits(),
-        absent: absent.to_vec(),
-        coarse: COARSE.get(),
-    };
+    let question = memo::Question::of(i, angles[i], goal, margin_mm, absent, COARSE.get());
     let disc_of = |k: usize, a: JointAngles| memo::disc(&plane.capsule(k, a));
     if let Some(answer) = memo::recall(&question, |k| angles[k], disc_of) {
         // The argument checked where it is cheap to (tests).
@@ -162,7 +155,7 @@ fn searched(
         .copied()
         .filter(|k| !absent.contains(k))
         .collect();
-    let slack = vec![std::cell::Cell::new(f64::INFINITY); nbrs.len()];
+    let slack = vec![Cell::new(f64::INFINITY); nbrs.len()];
     let answer = search_grid(plane, i, angles, goal, margin_mm, &nbrs, &slack);
     let seen = nbrs
         .iter()
@@ -186,7 +179,7 @@ fn search_grid(
     goal: Goal,
     margin_mm: f64,
     nbrs: &[usize],
-    slack: &[std::cell::Cell<f64>],
+    slack: &[Cell<f64>],
 ) -> Option<Vec<JointAngles>> {
     let g = &plane.geometry;
     let from = angles[i];
@@ -779,14 +772,8 @@ mod tests {
             let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
             let targets = a.final_configuration().angles;
             for i in 0..plane.len() {
-                let question = memo::Question {
-                    robot: i,
-                    from: memo::bits(targets[i]),
-                    goal: Goal::Retracted.into(),
-                    margin: margin.to_bits(),
-                    absent: Vec::new(),
-                    coarse: true,
-                };
+                let question =
+                    memo::Question::of(i, targets[i], Goal::Retracted, margin, &[], true);
                 let (answer, seen) = searched(&plane, i, &targets, Goal::Retracted, margin, &[]);
                 memo::remember(question.clone(), seen.clone(), &answer);
                 let recall = |angles: &[JointAngles]| {
