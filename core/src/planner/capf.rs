@@ -307,7 +307,9 @@ pub(crate) fn run(
 }
 
 /// Robot `i`'s field at angles `a` (deg) with its neighbours' capsules as in
-/// `capsules`: the potential `weight/2 |a - goal|^2 + sum_k fade l2 min(0, f_k)^2`
+/// `capsules`, which holds robot i's own capsule at `a` too (the run keeps
+/// every robot's capsule at hand; working it out again was two sines and
+/// two cosines a robot and sub-step): the potential `weight/2 |a - goal|^2 + sum_k fade l2 min(0, f_k)^2`
 /// (deg^2) and its gradient in joint space (per degree). The repulsion
 /// fades out over the last `REPULSION_FADE_DEG` to the goal, so the target
 /// stays an equilibrium even when a neighbour's target is within the
@@ -326,8 +328,10 @@ pub(crate) fn field(
     let mut potential = 0.5 * weight * (da * da + db * db);
     let (mut ga, mut gb) = (weight * da, weight * db);
     let base = plane.robots[i].base;
-    let pose = plane.pose(i, a);
-    let own = pose.segment;
+    let own = capsules[i].segment;
+    // The elbow, for the second joint's Jacobian: only where a neighbour
+    // is within the envelope.
+    let mut elbow = None;
     let fade = (da.abs().max(db.abs()) / REPULSION_FADE_DEG).min(1.0);
     let (d_env2, d_safe2) = (p.envelope_mm.powi(2), p.safety_mm.powi(2));
     let len = plane.geometry.collision_len_mm();
@@ -350,7 +354,8 @@ pub(crate) fn field(
         let grad = fade * p.l2 * 2.0 * f * df * 2.0 * (pi - pk);
         // The closest point's Jacobian (mm per degree).
         let ja = perp(pi - base) * 1f64.to_radians();
-        let jb = perp(pi - pose.elbow) * 1f64.to_radians();
+        let elbow = *elbow.get_or_insert_with(|| plane.geometry.elbow(base, a));
+        let jb = perp(pi - elbow) * 1f64.to_radians();
         ga += ja.dot(grad);
         gb += jb.dot(grad);
     }
@@ -522,6 +527,8 @@ mod tests {
             let (_, (ga, gb)) = field(&plane, i, angles[i], goal, 1.6, &capsules, &p);
             let h = 1e-5;
             let v = |a: f64, b: f64| {
+                let mut capsules = capsules.clone();
+                capsules[i] = plane.capsule(i, JointAngles::new(a, b));
                 field(&plane, i, JointAngles::new(a, b), goal, 1.6, &capsules, &p).0
             };
             let (a, b) = (angles[i].alpha, angles[i].beta);
