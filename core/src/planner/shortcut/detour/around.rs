@@ -79,8 +79,14 @@ pub(super) struct Around<'a> {
     barred: Vec<Cell<bool>>,
 }
 
-/// Steps per block of [`Around::blocks`].
-const BLOCK: u32 = 4;
+/// Steps per block of [`Around::blocks`]: a block whose disc is far
+/// settles its steps at once, one that comes near is checked step by
+/// step. Instructions (`valgrind --tool=cachegrind`, first 3 bench
+/// scenarios, the same plans each): 2.517e9 with 2, 2.435e9 with 4,
+/// 2.419e9 with 6, 2.418e9 with 8, 2.432e9 with 12, 2.451e9 with 16; on
+/// `csa plan --layout hex:500 --seed 0 --revisions 0` 13.54e9 with 4,
+/// 13.37e9 with 8.
+const BLOCK: u32 = 8;
 
 /// How many times [`Around::pair_clear`] halves a step to prove it clear
 /// before it samples it by conservative advancement.
