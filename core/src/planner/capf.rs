@@ -309,12 +309,13 @@ pub(crate) fn run(
 /// Robot `i`'s field at angles `a` (deg) with its neighbours' capsules as in
 /// `capsules`, which holds robot i's own capsule at `a` too (the run keeps
 /// every robot's capsule at hand; working it out again was two sines and
-/// two cosines a robot and sub-step): the potential `weight/2 |a - goal|^2 + sum_k fade l2 min(0, f_k)^2`
-/// (deg^2) and its gradient in joint space (per degree). The repulsion
-/// fades out over the last `REPULSION_FADE_DEG` to the goal, so the target
-/// stays an equilibrium even when a neighbour's target is within the
-/// envelope (the completeness condition's `Gamma(t) t = 0`); the fade factor
-/// is held fixed in the gradient (the safety hold keeps the arms apart).
+/// two cosines a robot and sub-step): the potential
+/// `weight/2 |a - goal|^2 + sum_k fade l2 min(0, f_k)^2` (deg^2) and its
+/// gradient in joint space (per degree). The repulsion fades out over the
+/// last `REPULSION_FADE_DEG` to the goal, so the target stays an
+/// equilibrium even when a neighbour's target is within the envelope (the
+/// completeness condition's `Gamma(t) t = 0`); the fade factor is held
+/// fixed in the gradient (the safety hold keeps the arms apart).
 pub(crate) fn field(
     plane: &FocalPlane,
     i: usize,
