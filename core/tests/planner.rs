@@ -235,16 +235,16 @@ fn without_the_fallback_the_field_alone_is_reported() {
 
 #[test]
 fn when_the_fallback_would_refold_most_robots_it_starts_from_the_start() {
-    // Bench seed 4: the field leaves robots short all over the bench, so
+    // Bench seed 12: the field leaves robots short all over the bench, so
     // the fallback's clusters hold at least half the robots. Planned from
     // the start configuration (the field's motion dropped), the
     // coordination is shorter than folding everything away again from
-    // where the field stopped. (Not on every seed: on 200 bench scenarios
-    // from the start was sooner in 133 and later in 46, seed 1 among
-    // those since the latest robot may lead, `docs/algorithm.md`.)
-    let restart = bench_plan(4, &CapfParams::default());
+    // where the field stopped (27.5 s against 65.0 s). Not on every seed:
+    // on 200 bench scenarios from the start was sooner in 103 and later
+    // in 50, seeds 1 and 4 among those (`docs/algorithm.md`).
+    let restart = bench_plan(12, &CapfParams::default());
     let resumed = bench_plan(
-        4,
+        12,
         &CapfParams {
             fallback_from_start: false,
             ..CapfParams::default()
@@ -482,6 +482,15 @@ fn the_latest_robot_leads_and_its_neighbours_make_room() {
 #[test]
 fn a_robot_in_the_latest_robots_way_leads_in_turn() {
     complete_within(&[(46, 25.0), (139, 23.0)]);
+}
+
+/// Where no lead blind to the robots in its way is found, the latest
+/// robot's path sees them for its first seconds, and the room it asks for
+/// comes later (bench seeds 144, 199 and 61: 28.75 s, 34.5 s and 35.5 s
+/// blind, 19.5 s, 24.39 s and 27.0 s seeing them; `docs/algorithm.md`).
+#[test]
+fn a_leader_sees_the_robots_in_its_way_for_a_while() {
+    complete_within(&[(144, 22.0), (199, 27.0), (61, 30.0)]);
 }
 
 /// Each bench seed's plan is complete, verified and coordinated within its

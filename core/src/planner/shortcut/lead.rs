@@ -11,6 +11,10 @@
 //! robot did, and each changed path keeps the margin from everything over
 //! the whole plan; otherwise nothing changes.
 //!
+//! Where no lead blind to its neighbours is found, the latest robot's
+//! path sees them for its first seconds ([`GHOSTS_SEEN_S`]): it then asks
+//! for room only once they can still make it.
+//!
 //! Where the latest robot cannot lead, the robots in the way of its
 //! fastest path (the soonest met first) may lead instead, each by the
 //! same rules against its own arrival: the first that does is taken,
@@ -29,6 +33,20 @@ use super::{MIN_GAIN_S, Shortener, detour, speed_of};
 /// How many times over a robot making room may lead in turn
 /// ([`Replan::make_room`]).
 const FOLLOWS: usize = 1;
+
+/// Where no lead blind to the robots in the way is found, the leader's
+/// path is searched seeing them, as they move on their paths, for the
+/// first of these times (s), then blind; the first time that gives a lead
+/// is taken. Blind from the start, the leader's fastest path can meet a
+/// neighbour within a second or two, before that one can get out of the
+/// way (`hex:500` seed 16: the latest robot met the next latest 1.28 s
+/// in); seen for a while, the leader asks for room only later. Measured
+/// (`docs/algorithm.md`): with 3, 6 and 12 s, then with these, then with
+/// ten times from 1 to 24 s, the mean ratio to the lower bound on
+/// `hex:500` seeds 0 to 23 went 1.4232 -> 1.3967 -> 1.3734 -> 1.3646, for
+/// 13.37e9 -> 15.08e9 (these) and 16.57e9 (the ten) instructions on seed
+/// 0, whose plan did not change.
+const GHOSTS_SEEN_S: [f64; 5] = [1.5, 3.0, 6.0, 12.0, 24.0];
 
 /// A lead's changes: each robot's new path and arrival (s).
 type Changes = Vec<(usize, RobotTrajectory, f64)>;
@@ -99,7 +117,12 @@ impl Shortener<'_> {
                     .into_iter()
                     .flatten(),
             )
-            .find_map(|ghosts| start.fork().lead(l, &ghosts))
+            .find_map(|ghosts| start.fork().lead(l, &ghosts, 0.0))
+            .or_else(|| {
+                GHOSTS_SEEN_S
+                    .iter()
+                    .find_map(|&seen_s| start.fork().lead(l, &touched, seen_s))
+            })
             .ok_or(touched)
     }
 }
@@ -138,12 +161,24 @@ impl<'s, 'p> Replan<'s, 'p> {
     /// Robot `i`'s detour arriving before the due time, not seeing
     /// `ghosts`, leaving its path before `leave_by` (s).
     fn search(&self, i: usize, ghosts: &[usize], leave_by: f64) -> Option<RobotTrajectory> {
+        self.search_seeing(i, ghosts, 0.0, leave_by)
+    }
+
+    /// [`Self::search`], seeing the ghosts until `seen_s` (s).
+    fn search_seeing(
+        &self,
+        i: usize,
+        ghosts: &[usize],
+        seen_s: f64,
+        leave_by: f64,
+    ) -> Option<RobotTrajectory> {
         let others = detour::Others {
             plane: self.s.plane,
             paths: &self.paths,
             speed: &self.s.speed,
             margin_mm: self.s.margin_mm,
             ghosts,
+            ghosts_seen_s: seen_s,
         };
         detour::detour(&others, i, self.targets[i], self.due, leave_by)
             .ok()
@@ -241,12 +276,12 @@ impl<'s, 'p> Replan<'s, 'p> {
         touched.into_iter().map(|(_, j)| j).collect()
     }
 
-    /// Robot `l` detours as if `ghosts` were not there, and each of them
-    /// it comes too close to makes room ([`Self::make_room`]): each keeps
-    /// clear of the ones before it and of those still on their paths, so
-    /// one pass leaves no conflict.
-    fn lead(mut self, l: usize, ghosts: &[usize]) -> Option<Changes> {
-        let path = self.search(l, ghosts, f64::INFINITY)?;
+    /// Robot `l` detours as if `ghosts` were not there from `seen_s` (s)
+    /// on, and each of them it comes too close to makes room
+    /// ([`Self::make_room`]): each keeps clear of the ones before it and
+    /// of those still on their paths, so one pass leaves no conflict.
+    fn lead(mut self, l: usize, ghosts: &[usize], seen_s: f64) -> Option<Changes> {
+        let path = self.search_seeing(l, ghosts, seen_s, f64::INFINITY)?;
         self.set(l, path);
         for j in self.touched_by(l, ghosts) {
             self.make_room(j, FOLLOWS)?;

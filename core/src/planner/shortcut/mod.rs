@@ -460,6 +460,7 @@ impl Shortener<'_> {
             speed: &self.speed,
             margin_mm: self.margin_mm,
             ghosts: &[],
+            ghosts_seen_s: 0.0,
         };
         let (path, leave) = detour::detour(&others, i, target, due - MIN_GAIN_S, f64::INFINITY)?;
         let arrival = path.end_s();

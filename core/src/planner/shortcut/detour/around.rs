@@ -58,8 +58,11 @@ impl Standing {
 pub(super) struct Around<'a> {
     w: &'a Others<'a>,
     i: usize,
-    /// Its neighbours but the ghosts ([`Others::ghosts`]).
+    /// Its neighbours but the ghosts ([`Others::ghosts`]), unless they are
+    /// seen for a while ([`Others::ghosts_seen_s`]).
     nbrs: Vec<usize>,
+    /// Per neighbour, the steps it is seen in: all but a ghost's.
+    seen: Vec<u32>,
     /// Neighbour j at step k: `stand[k * nbrs.len() + j]`.
     stand: Vec<Standing>,
     /// The last step: every neighbour stands for good from there on.
@@ -100,7 +103,17 @@ impl<'a> Around<'a> {
             .neighbours(i)
             .iter()
             .copied()
-            .filter(|n| !w.ghosts.contains(n))
+            .filter(|n| w.ghosts_seen_s > 0.0 || !w.ghosts.contains(n))
+            .collect();
+        let seen = nbrs
+            .iter()
+            .map(|n| {
+                if w.ghosts.contains(n) {
+                    (w.ghosts_seen_s / STEP_S).ceil() as u32
+                } else {
+                    u32::MAX
+                }
+            })
             .collect();
         let moving_until: Vec<f64> = nbrs.iter().map(|&n| w.paths[n].end_s()).collect();
         let last_end = moving_until.iter().copied().fold(0.0, f64::max);
@@ -145,6 +158,7 @@ impl<'a> Around<'a> {
             .flat_map(|k| turned.iter().map(move |[a, b]| g.arm_travel_mm(a[k], b[k])))
             .collect();
         Self {
+            seen,
             barred: vec![Cell::new(false); nbrs.len()],
             travel,
             blocks,
@@ -236,6 +250,9 @@ impl<'a> Around<'a> {
         j: usize,
         known: [Option<f64>; 2],
     ) -> bool {
+        if k >= self.seen[j] {
+            return true;
+        }
         let (w, plane, i) = (self.w, self.w.plane, self.i);
         let n = self.nbrs[j];
         let moving = from != to;
@@ -326,7 +343,7 @@ impl<'a> Around<'a> {
             let keep = self.w.margin_mm + v_n * STEP_S / 2.0;
             for (b, &(centre, radius)) in self.blocks[j].iter().enumerate() {
                 let first = b as u32 * BLOCK;
-                if first >= last {
+                if first >= last.min(self.seen[j]) {
                     break;
                 }
                 if first + BLOCK <= from {
@@ -343,7 +360,7 @@ impl<'a> Around<'a> {
                 // that keeps `keep` by a rounding hair nothing is worked
                 // out (a neighbour standing still is checked once).
                 let mut end = c.bounded(&self.at(first)[j], keep);
-                for k in first..(first + BLOCK).min(last) {
+                for k in first..(first + BLOCK).min(last).min(self.seen[j]) {
                     let floor = end.0 - self.travel[k as usize * self.nbrs.len() + j];
                     let next = if floor >= keep + HAIR_MM {
                         (floor, None)

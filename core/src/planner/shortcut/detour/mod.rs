@@ -63,6 +63,9 @@ pub(super) struct Others<'a> {
     /// Robots the search does not see: neighbours that will be replanned
     /// around the path found ([`super::lead`]).
     pub ghosts: &'a [usize],
+    /// Until when the ghosts are seen all the same, on their paths (s):
+    /// 0 for not at all.
+    pub ghosts_seen_s: f64,
 }
 
 /// A search state: a lattice cell (steps from the target in alpha and
@@ -491,6 +494,7 @@ mod tests {
             speed: &speed,
             margin_mm: MARGIN_MM,
             ghosts: &[],
+            ghosts_seen_s: 0.0,
         };
         let due = paths[0].end_s();
         let start = Configuration {
@@ -562,6 +566,7 @@ mod tests {
             speed: &speed,
             margin_mm: MARGIN_MM,
             ghosts: &[],
+            ghosts_seen_s: 0.0,
         };
         // Robot 1 is what bars it, and so it stays while robot 1 stays.
         match detour(&others, 0, target, 60.0, f64::INFINITY) {
