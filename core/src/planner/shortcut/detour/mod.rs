@@ -451,11 +451,9 @@ mod tests {
 
     /// Two robots a pitch apart. Robot 1 reaches over robot 0's target and
     /// turns away at 2 deg/s for 45 s; robot 0, folded, waits for it to
-    /// finish and then deploys (56.7 s). The detour starts robot 0 on its way
-    /// while robot 1 is still turning: it arrives earlier, never before its
-    /// target is clear of robot 1, and the plan verifies.
-    #[test]
-    fn a_robot_follows_a_neighbour_out_of_the_way() {
+    /// finish and then deploys (56.7 s): the plane, the paths, robot 0's
+    /// target and the robots' speeds (mm/s).
+    fn turning_away() -> (FocalPlane, Vec<RobotTrajectory>, JointAngles, Vec<f64>) {
         let plane = FocalPlane::new(&Layout::hex(2, 22.4), RobotGeometry::paper_bench());
         let g = &plane.geometry;
         let d = plane.robots[1].base - plane.robots[0].base;
@@ -488,6 +486,17 @@ mod tests {
             .iter()
             .map(|p| g.arm_travel_mm(p.alpha.max_speed_dps(), p.beta.max_speed_dps()))
             .collect();
+        (plane, paths, target, speed)
+    }
+
+    /// The detour starts robot 0 of [`turning_away`] on its way while
+    /// robot 1 is still turning: it arrives earlier, never before its
+    /// target is clear of robot 1, and the plan verifies.
+    #[test]
+    fn a_robot_follows_a_neighbour_out_of_the_way() {
+        let (plane, paths, target, speed) = turning_away();
+        let g = &plane.geometry;
+        let (start0, out1) = (paths[0].at(0.0), paths[1].at(0.0));
         let others = Others {
             plane: &plane,
             paths: &paths,
@@ -536,6 +545,54 @@ mod tests {
             min_clearance >= MARGIN_MM - MIN_STEP_MM,
             "{min_clearance} mm"
         );
+    }
+
+    /// A ghost seen for a while ([`Others::ghosts_seen_s`]) is kept clear
+    /// of for that while: blind to robot 1, robot 0 of [`turning_away`]
+    /// goes straight to its target under it; seeing it for its first 20 s,
+    /// it keeps the margin from it until then, and arrives no sooner.
+    #[test]
+    fn a_ghost_is_kept_clear_of_while_it_is_seen() {
+        let (plane, paths, target, speed) = turning_away();
+        let due = paths[0].end_s();
+        let seeing = |seen_s: f64| {
+            let others = Others {
+                plane: &plane,
+                paths: &paths,
+                speed: &speed,
+                margin_mm: MARGIN_MM,
+                ghosts: &[1],
+                ghosts_seen_s: seen_s,
+            };
+            detour(&others, 0, target, due, f64::INFINITY)
+                .expect("a detour")
+                .0
+        };
+        let closest = |path: &RobotTrajectory, until_s: f64| {
+            (0..=(until_s * 100.0) as u32)
+                .map(|k| {
+                    let t = f64::from(k) * 0.01;
+                    plane
+                        .capsule(0, path.at(t))
+                        .clearance(&plane.capsule(1, paths[1].at(t)))
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let (blind, seen) = (seeing(0.0), seeing(20.0));
+        // Straight on the lattice of full-speed steps, a step or two over.
+        let straight = plane.geometry.move_time_s(paths[0].at(0.0), target);
+        assert!(
+            blind.end_s() <= straight + 2.0 * STEP_S,
+            "{} s",
+            blind.end_s()
+        );
+        assert!(closest(&blind, 20.0) < 0.0, "{} mm", closest(&blind, 20.0));
+        assert!(
+            closest(&seen, 20.0) >= MARGIN_MM - MIN_STEP_MM,
+            "{} mm",
+            closest(&seen, 20.0)
+        );
+        assert!(seen.end_s() >= blind.end_s());
     }
 
     /// With a neighbour standing over its target for good, there is no
