@@ -493,6 +493,15 @@ fn a_leader_sees_the_robots_in_its_way_for_a_while() {
     complete_within(&[(144, 22.0), (199, 27.0), (61, 30.0)]);
 }
 
+/// A robot making room that leads in turn sees the robots in its way for
+/// its first seconds too (bench seeds 194, 14 and 142: 48.75 s, 37.73 s
+/// and 28.5 s blind, 34.25 s, 26.5 s and 23.0 s seeing them;
+/// `docs/algorithm.md`).
+#[test]
+fn a_robot_leading_in_turn_sees_the_robots_in_its_way_too() {
+    complete_within(&[(194, 40.0), (14, 30.0), (142, 26.0)]);
+}
+
 /// Each bench seed's plan is complete, verified and coordinated within its
 /// time (s).
 fn complete_within(seeds: &[(u64, f64)]) {

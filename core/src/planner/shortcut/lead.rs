@@ -13,7 +13,8 @@
 //!
 //! Where no lead blind to its neighbours is found, the latest robot's
 //! path sees them for its first seconds ([`GHOSTS_SEEN_S`]): it then asks
-//! for room only once they can still make it.
+//! for room only once they can still make it. A robot making room that
+//! leads in turn does the same.
 //!
 //! Where the latest robot cannot lead, the robots in the way of its
 //! fastest path (the soonest met first) may lead instead, each by the
@@ -203,7 +204,9 @@ impl<'s, 'p> Replan<'s, 'p> {
     /// around everyone as they now are, leaving its path before it first
     /// comes too close to one of them; failing that, `depth` more times,
     /// it leads in turn among the robots not yet changed (blind to the
-    /// ones its fastest such path touches, which then make room for it).
+    /// ones its fastest such path touches, which then make room for it;
+    /// failing that, seeing them for its first seconds as the leader
+    /// does, [`GHOSTS_SEEN_S`]: bench seed 194 48.75 s -> 34.25 s).
     fn make_room(&mut self, j: usize, depth: usize) -> Option<()> {
         let plane = self.s.plane;
         let leave_by = plane
@@ -222,14 +225,32 @@ impl<'s, 'p> Replan<'s, 'p> {
             return None;
         }
         let touched = self.in_the_way(j, &self.movable(j), leave_by)?;
-        let mut next = self.fork();
-        let path = next.search(j, &touched, leave_by)?;
-        next.set(j, path);
-        for k in next.touched_by(j, &touched) {
-            next.make_room(k, depth - 1)?;
-        }
+        let next = std::iter::once(0.0)
+            .chain(GHOSTS_SEEN_S)
+            .find_map(|seen_s| {
+                self.fork()
+                    .lead_in_turn(j, &touched, seen_s, leave_by, depth)
+            })?;
         *self = next;
         Some(())
+    }
+
+    /// [`Self::make_room`]'s lead in turn: robot `j` blind to `touched`
+    /// from `seen_s` (s) on, and the ones it then touches make room.
+    fn lead_in_turn(
+        mut self,
+        j: usize,
+        touched: &[usize],
+        seen_s: f64,
+        leave_by: f64,
+        depth: usize,
+    ) -> Option<Self> {
+        let path = self.search_seeing(j, touched, seen_s, leave_by)?;
+        self.set(j, path);
+        for k in self.touched_by(j, touched) {
+            self.make_room(k, depth - 1)?;
+        }
+        Some(self)
     }
 
     /// Robot `i`'s working neighbours not changed yet: disabled robots
