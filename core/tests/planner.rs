@@ -235,16 +235,16 @@ fn without_the_fallback_the_field_alone_is_reported() {
 
 #[test]
 fn when_the_fallback_would_refold_most_robots_it_starts_from_the_start() {
-    // Bench seed 12: the field leaves robots short all over the bench, so
+    // Bench seed 37: the field leaves robots short all over the bench, so
     // the fallback's clusters hold at least half the robots. Planned from
     // the start configuration (the field's motion dropped), the
     // coordination is shorter than folding everything away again from
-    // where the field stopped (27.5 s against 65.0 s). Not on every seed:
-    // on 200 bench scenarios from the start was sooner in 103 and later
-    // in 50, seeds 1 and 4 among those (`docs/algorithm.md`).
-    let restart = bench_plan(12, &CapfParams::default());
+    // where the field stopped (29.0 s against 69.0 s). Not on every seed:
+    // on 200 bench scenarios from the start was sooner in 96 and later
+    // in 55, seed 12 among those (`docs/algorithm.md`).
+    let restart = bench_plan(37, &CapfParams::default());
     let resumed = bench_plan(
-        12,
+        37,
         &CapfParams {
             fallback_from_start: false,
             ..CapfParams::default()
