@@ -227,27 +227,26 @@ impl<'s, 'p> Replan<'s, 'p> {
         let touched = self.in_the_way(j, &self.movable(j), leave_by)?;
         let next = std::iter::once(0.0)
             .chain(GHOSTS_SEEN_S)
-            .find_map(|seen_s| {
-                self.fork()
-                    .lead_in_turn(j, &touched, seen_s, leave_by, depth)
-            })?;
+            .find_map(|seen_s| self.fork().go_first(j, &touched, seen_s, leave_by, depth))?;
         *self = next;
         Some(())
     }
 
-    /// [`Self::make_room`]'s lead in turn: robot `j` blind to `touched`
-    /// from `seen_s` (s) on, and the ones it then touches make room.
-    fn lead_in_turn(
+    /// Robot `j` detours blind to `ghosts` from `seen_s` (s) on, leaving
+    /// its path before `leave_by` (s), and each of them it comes too
+    /// close to makes room ([`Self::make_room`], `depth - 1` more times
+    /// leading in turn): the leader's move and a lead in turn alike.
+    fn go_first(
         mut self,
         j: usize,
-        touched: &[usize],
+        ghosts: &[usize],
         seen_s: f64,
         leave_by: f64,
         depth: usize,
     ) -> Option<Self> {
-        let path = self.search_seeing(j, touched, seen_s, leave_by)?;
+        let path = self.search_seeing(j, ghosts, seen_s, leave_by)?;
         self.set(j, path);
-        for k in self.touched_by(j, touched) {
+        for k in self.touched_by(j, ghosts) {
             self.make_room(k, depth - 1)?;
         }
         Some(self)
@@ -301,19 +300,17 @@ impl<'s, 'p> Replan<'s, 'p> {
     /// on, and each of them it comes too close to makes room
     /// ([`Self::make_room`]): each keeps clear of the ones before it and
     /// of those still on their paths, so one pass leaves no conflict.
-    fn lead(mut self, l: usize, ghosts: &[usize], seen_s: f64) -> Option<Changes> {
-        let path = self.search_seeing(l, ghosts, seen_s, f64::INFINITY)?;
-        self.set(l, path);
-        for j in self.touched_by(l, ghosts) {
-            self.make_room(j, FOLLOWS)?;
-        }
-        let keeps = self.changed.iter().all(|&c| {
-            self.paths[c].end_s() < self.due && self.s.clear(&self.paths, c, &self.paths[c], 0.0)
+    fn lead(self, l: usize, ghosts: &[usize], seen_s: f64) -> Option<Changes> {
+        let trial = self.go_first(l, ghosts, seen_s, f64::INFINITY, FOLLOWS + 1)?;
+        let keeps = trial.changed.iter().all(|&c| {
+            trial.paths[c].end_s() < trial.due
+                && trial.s.clear(&trial.paths, c, &trial.paths[c], 0.0)
         });
         keeps.then(|| {
-            self.changed
+            trial
+                .changed
                 .iter()
-                .map(|&c| (c, self.paths[c].clone(), self.paths[c].end_s()))
+                .map(|&c| (c, trial.paths[c].clone(), trial.paths[c].end_s()))
                 .collect()
         })
     }
