@@ -502,6 +502,16 @@ fn a_robot_leading_in_turn_sees_the_robots_in_its_way_too() {
     complete_within(&[(194, 40.0), (14, 30.0), (142, 26.0)]);
 }
 
+/// Where the latest robot's target interlocks with a neighbour's, it
+/// stops short and lets that one in first (`shortcut::lead`; bench seeds
+/// 12, 63 and 125: 27.5 s, 27.5 s and 31.5 s leading straight in or not
+/// at all, 24.32 s, 23.64 s and 26.12 s stopping short;
+/// `docs/algorithm.md`).
+#[test]
+fn a_leader_whose_target_interlocks_stops_short_first() {
+    complete_within(&[(12, 26.0), (63, 25.5), (125, 29.0)]);
+}
+
 /// Each bench seed's plan is complete, verified and coordinated within its
 /// time (s).
 fn complete_within(seeds: &[(u64, f64)]) {

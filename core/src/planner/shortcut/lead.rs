@@ -49,6 +49,19 @@ const FOLLOWS: usize = 1;
 /// 0, whose plan did not change.
 const GHOSTS_SEEN_S: [f64; 5] = [1.5, 3.0, 6.0, 12.0, 24.0];
 
+/// Where no lead is found, the leader may stop short ([`Replan::staged`]):
+/// at the pose its path (in the plan, then its fastest blind to the robots
+/// in its way) passes this long (s) before it arrives, the first that
+/// gives a lead.
+const STAGED_S: [f64; 4] = [1.0, 2.0, 3.0, 4.0];
+
+/// A stopping-short leader's path sees the robots in its way for the
+/// first of these times (s), as [`GHOSTS_SEEN_S`] does for a lead (0 for
+/// blind). All of those, on 200 bench scenarios and `hex:500` seeds 0 to
+/// 23, gave the same plans on the 500-robot plane and one bench plan 1 %
+/// sooner for a third more planning (`docs/algorithm.md`).
+const STAGED_SEEN_S: [f64; 3] = [0.0, 12.0, 24.0];
+
 /// A lead's changes: each robot's new path and arrival (s).
 type Changes = Vec<(usize, RobotTrajectory, f64)>;
 
@@ -124,6 +137,11 @@ impl Shortener<'_> {
                     .iter()
                     .find_map(|&seen_s| start.fork().lead(l, &touched, seen_s))
             })
+            .or_else(|| start.staged_leads(l, &touched, &paths[l]))
+            .or_else(|| {
+                let (blind, _) = start.blind(l, &touched, f64::INFINITY)?;
+                start.staged_leads(l, &touched, &blind)
+            })
             .ok_or(touched)
     }
 }
@@ -173,6 +191,18 @@ impl<'s, 'p> Replan<'s, 'p> {
         seen_s: f64,
         leave_by: f64,
     ) -> Option<RobotTrajectory> {
+        self.search_to(i, self.targets[i], ghosts, seen_s, leave_by)
+    }
+
+    /// [`Self::search_seeing`], to `goal` instead of the robot's target.
+    fn search_to(
+        &self,
+        i: usize,
+        goal: JointAngles,
+        ghosts: &[usize],
+        seen_s: f64,
+        leave_by: f64,
+    ) -> Option<RobotTrajectory> {
         let others = detour::Others {
             plane: self.s.plane,
             paths: &self.paths,
@@ -181,7 +211,7 @@ impl<'s, 'p> Replan<'s, 'p> {
             ghosts,
             ghosts_seen_s: seen_s,
         };
-        detour::detour(&others, i, self.targets[i], self.due, leave_by)
+        detour::detour(&others, i, goal, self.due, leave_by)
             .ok()
             .map(|(path, _)| path)
     }
@@ -268,10 +298,22 @@ impl<'s, 'p> Replan<'s, 'p> {
     /// blind to them (leaving its path before `leave_by`, s), the soonest
     /// met first; `None` if there is no such detour.
     fn in_the_way(&self, i: usize, among: &[usize], leave_by: f64) -> Option<Vec<usize>> {
+        self.blind(i, among, leave_by).map(|(_, touched)| touched)
+    }
+
+    /// Robot `i`'s fastest detour blind to `among` (leaving its path
+    /// before `leave_by`, s), and the robots of `among` in its way
+    /// ([`Self::in_the_way`]).
+    fn blind(
+        &self,
+        i: usize,
+        among: &[usize],
+        leave_by: f64,
+    ) -> Option<(RobotTrajectory, Vec<usize>)> {
         let mut blind = self.fork();
         let path = blind.search(i, among, leave_by)?;
-        blind.set(i, path);
-        Some(blind.touched_by(i, among))
+        blind.set(i, path.clone());
+        Some((path, blind.touched_by(i, among)))
     }
 
     /// The first time (s) robot `j` on its path comes closer than the
@@ -301,7 +343,64 @@ impl<'s, 'p> Replan<'s, 'p> {
     /// ([`Self::make_room`]): each keeps clear of the ones before it and
     /// of those still on their paths, so one pass leaves no conflict.
     fn lead(self, l: usize, ghosts: &[usize], seen_s: f64) -> Option<Changes> {
-        let trial = self.go_first(l, ghosts, seen_s, f64::INFINITY, FOLLOWS + 1)?;
+        self.go_first(l, ghosts, seen_s, f64::INFINITY, FOLLOWS + 1)?
+            .changes()
+    }
+
+    /// Robot `l` leads stopping short ([`Self::staged`]) at the poses
+    /// `way` passes [`STAGED_S`] before its end, seeing `ghosts` for each
+    /// of [`STAGED_SEEN_S`]: the first lead found.
+    fn staged_leads(&self, l: usize, ghosts: &[usize], way: &RobotTrajectory) -> Option<Changes> {
+        STAGED_SEEN_S.iter().find_map(|&seen_s| {
+            STAGED_S
+                .iter()
+                .find_map(|&before_s| self.fork().staged(l, ghosts, way, before_s, seen_s))
+        })
+    }
+
+    /// Robot `l` leads in two moves, for targets that interlock: first,
+    /// blind to `ghosts` from `seen_s` (s) on, to the pose `way` passes
+    /// `before_s` (s) before its end, standing there while each of them
+    /// it comes too close to makes room (and so may come in); then on to
+    /// its target around them all. On `hex:500` seed 21 robots 284 and 345
+    /// arrived last, within a second of each other (52.5 s, each alone in
+    /// by 23.5 s): once 284 stands at its target 345 has no path to its
+    /// own, and with 345 in first 284 has none from where it would have
+    /// to leave its path; stopping short where its fastest path blind to
+    /// 345 is 4 s before its target (at 19.5 s), 284 lets 345 in, and the
+    /// plan takes 37.75 s.
+    fn staged(
+        mut self,
+        l: usize,
+        ghosts: &[usize],
+        way: &RobotTrajectory,
+        before_s: f64,
+        seen_s: f64,
+    ) -> Option<Changes> {
+        let at_s = way.end_s() - before_s;
+        if at_s <= 0.0 {
+            return None;
+        }
+        let path = self.search_to(l, way.at(at_s), ghosts, seen_s, f64::INFINITY)?;
+        self.set(l, path);
+        for k in self.touched_by(l, ghosts) {
+            self.make_room(k, FOLLOWS)?;
+        }
+        let path = self.search(l, &[], f64::INFINITY)?;
+        self.set(l, path);
+        self.changes()
+    }
+
+    /// This trial's changes, if each changed robot arrives before the due
+    /// time and keeps the margin over the whole plan.
+    fn changes(mut self) -> Option<Changes> {
+        let mut seen = Vec::new();
+        self.changed.retain(|&c| {
+            let first = !seen.contains(&c);
+            seen.push(c);
+            first
+        });
+        let trial = self;
         let keeps = trial.changed.iter().all(|&c| {
             trial.paths[c].end_s() < trial.due
                 && trial.s.clear(&trial.paths, c, &trial.paths[c], 0.0)
