@@ -16,6 +16,14 @@
 //! for room only once they can still make it. A robot making room that
 //! leads in turn does the same.
 //!
+//! Where no such lead is found either, the latest robot may **stop
+//! short**: to a pose just before its target (on its path in the plan,
+//! then on its fastest path blind to the robots in its way), standing
+//! there while they make room, and so come in first, and only then on to
+//! its target. Where two targets interlock, whichever robot goes straight
+//! in shuts the other out (`hex:500` seed 21: 52.5 s leading straight,
+//! 37.75 s stopping short).
+//!
 //! Where the latest robot cannot lead, the robots in the way of its
 //! fastest path (the soonest met first) may lead instead, each by the
 //! same rules against its own arrival: the first that does is taken,
@@ -50,16 +58,18 @@ const FOLLOWS: usize = 1;
 const GHOSTS_SEEN_S: [f64; 5] = [1.5, 3.0, 6.0, 12.0, 24.0];
 
 /// Where no lead is found, the leader may stop short ([`Replan::staged`]):
-/// at the pose its path (in the plan, then its fastest blind to the robots
-/// in its way) passes this long (s) before it arrives, the first that
-/// gives a lead.
+/// at the pose its path (in the plan, then its fastest path blind to the
+/// robots in its way) passes this long (s) before it arrives, the first
+/// that gives a lead.
 const STAGED_S: [f64; 4] = [1.0, 2.0, 3.0, 4.0];
 
 /// A stopping-short leader's path sees the robots in its way for the
 /// first of these times (s), as [`GHOSTS_SEEN_S`] does for a lead (0 for
-/// blind). All of those, on 200 bench scenarios and `hex:500` seeds 0 to
-/// 23, gave the same plans on the 500-robot plane and one bench plan 1 %
-/// sooner for a third more planning (`docs/algorithm.md`).
+/// blind), the first that gives a lead. With 0 and all of
+/// [`GHOSTS_SEEN_S`] instead: the same mean ratio to the lower bound on
+/// `hex:500` seeds 0 to 23 (1.2860), 1.1206 against 1.1222 on 200 bench
+/// scenarios, for 181.6 s of planning on those against 109.9 s; with 0
+/// alone 1.3007 and 1.1247 (`docs/algorithm.md`).
 const STAGED_SEEN_S: [f64; 3] = [0.0, 12.0, 24.0];
 
 /// A lead's changes: each robot's new path and arrival (s).
