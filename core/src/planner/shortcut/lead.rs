@@ -229,7 +229,9 @@ impl<'s, 'p> Replan<'s, 'p> {
     fn set(&mut self, i: usize, path: RobotTrajectory) {
         self.s.speed[i] = speed_of(self.s.plane, &path);
         self.paths[i] = path;
-        self.changed.push(i);
+        if !self.changed.contains(&i) {
+            self.changed.push(i);
+        }
     }
 
     /// This trial as it stands, to try more changes on.
@@ -277,14 +279,29 @@ impl<'s, 'p> Replan<'s, 'p> {
     /// close to makes room ([`Self::make_room`], `depth - 1` more times
     /// leading in turn): the leader's move and a lead in turn alike.
     fn go_first(
-        mut self,
+        self,
         j: usize,
         ghosts: &[usize],
         seen_s: f64,
         leave_by: f64,
         depth: usize,
     ) -> Option<Self> {
-        let path = self.search_seeing(j, ghosts, seen_s, leave_by)?;
+        let goal = self.targets[j];
+        self.go_first_to(j, goal, ghosts, seen_s, leave_by, depth)
+    }
+
+    /// [`Self::go_first`], to `goal` instead of the robot's target (the
+    /// stop of [`Self::staged`]).
+    fn go_first_to(
+        mut self,
+        j: usize,
+        goal: JointAngles,
+        ghosts: &[usize],
+        seen_s: f64,
+        leave_by: f64,
+        depth: usize,
+    ) -> Option<Self> {
+        let path = self.search_to(j, goal, ghosts, seen_s, leave_by)?;
         self.set(j, path);
         for k in self.touched_by(j, ghosts) {
             self.make_room(k, depth - 1)?;
@@ -391,11 +408,7 @@ impl<'s, 'p> Replan<'s, 'p> {
         if at_s <= 0.0 {
             return None;
         }
-        let path = self.search_to(l, way.at(at_s), ghosts, seen_s, f64::INFINITY)?;
-        self.set(l, path);
-        for k in self.touched_by(l, ghosts) {
-            self.make_room(k, FOLLOWS)?;
-        }
+        self = self.go_first_to(l, way.at(at_s), ghosts, seen_s, f64::INFINITY, FOLLOWS + 1)?;
         let path = self.search(l, &[], f64::INFINITY)?;
         self.set(l, path);
         self.changes()
@@ -403,23 +416,14 @@ impl<'s, 'p> Replan<'s, 'p> {
 
     /// This trial's changes, if each changed robot arrives before the due
     /// time and keeps the margin over the whole plan.
-    fn changes(mut self) -> Option<Changes> {
-        let mut seen = Vec::new();
-        self.changed.retain(|&c| {
-            let first = !seen.contains(&c);
-            seen.push(c);
-            first
-        });
-        let trial = self;
-        let keeps = trial.changed.iter().all(|&c| {
-            trial.paths[c].end_s() < trial.due
-                && trial.s.clear(&trial.paths, c, &trial.paths[c], 0.0)
+    fn changes(self) -> Option<Changes> {
+        let keeps = self.changed.iter().all(|&c| {
+            self.paths[c].end_s() < self.due && self.s.clear(&self.paths, c, &self.paths[c], 0.0)
         });
         keeps.then(|| {
-            trial
-                .changed
+            self.changed
                 .iter()
-                .map(|&c| (c, trial.paths[c].clone(), trial.paths[c].end_s()))
+                .map(|&c| (c, self.paths[c].clone(), self.paths[c].end_s()))
                 .collect()
         })
     }
