@@ -405,13 +405,34 @@ impl<'s, 'p> Replan<'s, 'p> {
         seen_s: f64,
     ) -> Option<Changes> {
         let at_s = way.end_s() - before_s;
-        if at_s <= 0.0 {
+        if at_s <= 0.0 || self.shuts_out(l, way.at(at_s)) {
             return None;
         }
         self = self.go_first_to(l, way.at(at_s), ghosts, seen_s, f64::INFINITY, FOLLOWS + 1)?;
+        // With no robot making room, the final move is a detour of `l`
+        // alone around paths the shortener's passes have already searched
+        // its detours around: on 40 bench and 12 `hex:500` scenarios none
+        // of 403 such tries gave a lead.
+        if self.changed == [l] {
+            return None;
+        }
         let path = self.search(l, &[], f64::INFINITY)?;
         self.set(l, path);
         self.changes()
+    }
+
+    /// Whether robot `l` standing at `stop` comes closer than the margin
+    /// to a neighbour standing where its path ends (its target): that
+    /// neighbour could never come in while `l` stands there, so a stop
+    /// short there fails, however long its searches (on 40 bench
+    /// scenarios 291 of 1051 tries).
+    fn shuts_out(&self, l: usize, stop: JointAngles) -> bool {
+        let plane = self.s.plane;
+        let mine = plane.capsule(l, stop);
+        plane.neighbours(l).iter().any(|&k| {
+            let path = &self.paths[k];
+            mine.clearance(&plane.capsule(k, path.at(path.end_s()))) < self.s.margin_mm
+        })
     }
 
     /// This trial's changes, if each changed robot arrives before the due
