@@ -147,10 +147,14 @@ impl Shortener<'_> {
                     .iter()
                     .find_map(|&seen_s| start.fork().lead(l, &touched, seen_s))
             })
-            .or_else(|| start.staged_leads(l, &touched, &paths[l]))
             .or_else(|| {
-                let (blind, _) = start.blind(l, &touched, f64::INFINITY)?;
-                start.staged_leads(l, &touched, &blind)
+                let tried = RefCell::default();
+                start
+                    .staged_leads(l, &touched, &paths[l], &tried)
+                    .or_else(|| {
+                        let (blind, _) = start.blind(l, &touched, f64::INFINITY)?;
+                        start.staged_leads(l, &touched, &blind, &tried)
+                    })
             })
             .ok_or(touched)
     }
@@ -293,7 +297,7 @@ impl<'s, 'p> Replan<'s, 'p> {
     /// [`Self::go_first`], to `goal` instead of the robot's target (the
     /// stop of [`Self::staged`]).
     fn go_first_to(
-        mut self,
+        self,
         j: usize,
         goal: JointAngles,
         ghosts: &[usize],
@@ -302,6 +306,19 @@ impl<'s, 'p> Replan<'s, 'p> {
         depth: usize,
     ) -> Option<Self> {
         let path = self.search_to(j, goal, ghosts, seen_s, leave_by)?;
+        self.goes_first(j, path, ghosts, depth)
+    }
+
+    /// Robot `j` takes `path`, and each of `ghosts` it comes too close to
+    /// makes room ([`Self::make_room`], `depth - 1` more times leading in
+    /// turn).
+    fn goes_first(
+        mut self,
+        j: usize,
+        path: RobotTrajectory,
+        ghosts: &[usize],
+        depth: usize,
+    ) -> Option<Self> {
         self.set(j, path);
         for k in self.touched_by(j, ghosts) {
             self.make_room(k, depth - 1)?;
@@ -376,12 +393,19 @@ impl<'s, 'p> Replan<'s, 'p> {
 
     /// Robot `l` leads stopping short ([`Self::staged`]) at the poses
     /// `way` passes [`STAGED_S`] before its end, seeing `ghosts` for each
-    /// of [`STAGED_SEEN_S`]: the first lead found.
-    fn staged_leads(&self, l: usize, ghosts: &[usize], way: &RobotTrajectory) -> Option<Changes> {
+    /// of [`STAGED_SEEN_S`]: the first lead found. `tried`: the paths to a
+    /// stop tried from this trial so far.
+    fn staged_leads(
+        &self,
+        l: usize,
+        ghosts: &[usize],
+        way: &RobotTrajectory,
+        tried: &RefCell<Vec<RobotTrajectory>>,
+    ) -> Option<Changes> {
         STAGED_SEEN_S.iter().find_map(|&seen_s| {
             STAGED_S
                 .iter()
-                .find_map(|&before_s| self.fork().staged(l, ghosts, way, before_s, seen_s))
+                .find_map(|&before_s| self.fork().staged(l, ghosts, way, before_s, seen_s, tried))
         })
     }
 
@@ -403,12 +427,20 @@ impl<'s, 'p> Replan<'s, 'p> {
         way: &RobotTrajectory,
         before_s: f64,
         seen_s: f64,
+        tried: &RefCell<Vec<RobotTrajectory>>,
     ) -> Option<Changes> {
         let at_s = way.end_s() - before_s;
         if at_s <= 0.0 || self.shuts_out(l, way.at(at_s)) {
             return None;
         }
-        self = self.go_first_to(l, way.at(at_s), ghosts, seen_s, f64::INFINITY, FOLLOWS + 1)?;
+        // Another stop, or the same seen for longer, can give a path to
+        // the stop tried already: from the same trial, the same failure.
+        let path = self.search_to(l, way.at(at_s), ghosts, seen_s, f64::INFINITY)?;
+        if tried.borrow().contains(&path) {
+            return None;
+        }
+        tried.borrow_mut().push(path.clone());
+        self = self.goes_first(l, path, ghosts, FOLLOWS + 1)?;
         // With no robot making room, the final move is a detour of `l`
         // alone around paths the shortener's passes have already searched
         // its detours around: on 40 bench and 12 `hex:500` scenarios none
