@@ -134,6 +134,7 @@ impl Shortener<'_> {
         let touched = start
             .in_the_way(l, &start.movable(l), f64::INFINITY)
             .ok_or_else(Vec::new)?;
+        let (tried, stops) = (Tried::default(), Tried::default());
         std::iter::once(touched.clone())
             .chain(
                 (touched.len() > 1)
@@ -141,22 +142,37 @@ impl Shortener<'_> {
                     .into_iter()
                     .flatten(),
             )
-            .find_map(|ghosts| start.fork().lead(l, &ghosts, 0.0))
+            .find_map(|ghosts| start.fork().lead(l, &ghosts, 0.0, &tried))
             .or_else(|| {
                 GHOSTS_SEEN_S
                     .iter()
-                    .find_map(|&seen_s| start.fork().lead(l, &touched, seen_s))
+                    .find_map(|&seen_s| start.fork().lead(l, &touched, seen_s, &tried))
             })
+            .or_else(|| start.staged_leads(l, &touched, &paths[l], &stops))
             .or_else(|| {
-                let tried = RefCell::default();
-                start
-                    .staged_leads(l, &touched, &paths[l], &tried)
-                    .or_else(|| {
-                        let (blind, _) = start.blind(l, &touched, f64::INFINITY)?;
-                        start.staged_leads(l, &touched, &blind, &tried)
-                    })
+                let (blind, _) = start.blind(l, &touched, f64::INFINITY)?;
+                start.staged_leads(l, &touched, &blind, &stops)
             })
             .ok_or(touched)
+    }
+}
+
+/// The paths a robot was tried on from one trial, with the robots it was
+/// blind to: the searches of a ladder (seeing the robots in the way for
+/// longer, stopping elsewhere) often find a path tried already, and from
+/// the same trial the same path fails the same way.
+#[derive(Default)]
+struct Tried(RefCell<Vec<(Vec<usize>, RobotTrajectory)>>);
+
+impl Tried {
+    /// Whether `path` blind to `ghosts` is new, now counted as tried.
+    fn first(&self, ghosts: &[usize], path: &RobotTrajectory) -> bool {
+        let mut tried = self.0.borrow_mut();
+        let new = !tried.iter().any(|(g, p)| g == ghosts && p == path);
+        if new {
+            tried.push((ghosts.to_vec(), path.clone()));
+        }
+        new
     }
 }
 
@@ -271,9 +287,13 @@ impl<'s, 'p> Replan<'s, 'p> {
             return None;
         }
         let touched = self.in_the_way(j, &self.movable(j), leave_by)?;
+        let tried = Tried::default();
         let next = std::iter::once(0.0)
             .chain(GHOSTS_SEEN_S)
-            .find_map(|seen_s| self.fork().go_first(j, &touched, seen_s, leave_by, depth))?;
+            .find_map(|seen_s| {
+                self.fork()
+                    .go_first(j, &touched, seen_s, leave_by, depth, &tried)
+            })?;
         *self = next;
         Some(())
     }
@@ -282,6 +302,7 @@ impl<'s, 'p> Replan<'s, 'p> {
     /// its path before `leave_by` (s), and each of them it comes too
     /// close to makes room ([`Self::make_room`], `depth - 1` more times
     /// leading in turn): the leader's move and a lead in turn alike.
+    /// Not followed where the path is one `tried` already.
     fn go_first(
         self,
         j: usize,
@@ -289,23 +310,10 @@ impl<'s, 'p> Replan<'s, 'p> {
         seen_s: f64,
         leave_by: f64,
         depth: usize,
+        tried: &Tried,
     ) -> Option<Self> {
-        let goal = self.targets[j];
-        self.go_first_to(j, goal, ghosts, seen_s, leave_by, depth)
-    }
-
-    /// [`Self::go_first`], to `goal` instead of the robot's target (the
-    /// stop of [`Self::staged`]).
-    fn go_first_to(
-        self,
-        j: usize,
-        goal: JointAngles,
-        ghosts: &[usize],
-        seen_s: f64,
-        leave_by: f64,
-        depth: usize,
-    ) -> Option<Self> {
-        let path = self.search_to(j, goal, ghosts, seen_s, leave_by)?;
+        let path = self.search_seeing(j, ghosts, seen_s, leave_by)?;
+        tried.first(ghosts, &path).then_some(())?;
         self.goes_first(j, path, ghosts, depth)
     }
 
@@ -386,8 +394,8 @@ impl<'s, 'p> Replan<'s, 'p> {
     /// on, and each of them it comes too close to makes room
     /// ([`Self::make_room`]): each keeps clear of the ones before it and
     /// of those still on their paths, so one pass leaves no conflict.
-    fn lead(self, l: usize, ghosts: &[usize], seen_s: f64) -> Option<Changes> {
-        self.go_first(l, ghosts, seen_s, f64::INFINITY, FOLLOWS + 1)?
+    fn lead(self, l: usize, ghosts: &[usize], seen_s: f64, tried: &Tried) -> Option<Changes> {
+        self.go_first(l, ghosts, seen_s, f64::INFINITY, FOLLOWS + 1, tried)?
             .changes()
     }
 
@@ -400,7 +408,7 @@ impl<'s, 'p> Replan<'s, 'p> {
         l: usize,
         ghosts: &[usize],
         way: &RobotTrajectory,
-        tried: &RefCell<Vec<RobotTrajectory>>,
+        tried: &Tried,
     ) -> Option<Changes> {
         STAGED_SEEN_S.iter().find_map(|&seen_s| {
             STAGED_S
@@ -427,19 +435,14 @@ impl<'s, 'p> Replan<'s, 'p> {
         way: &RobotTrajectory,
         before_s: f64,
         seen_s: f64,
-        tried: &RefCell<Vec<RobotTrajectory>>,
+        tried: &Tried,
     ) -> Option<Changes> {
         let at_s = way.end_s() - before_s;
         if at_s <= 0.0 || self.shuts_out(l, way.at(at_s)) {
             return None;
         }
-        // Another stop, or the same seen for longer, can give a path to
-        // the stop tried already: from the same trial, the same failure.
         let path = self.search_to(l, way.at(at_s), ghosts, seen_s, f64::INFINITY)?;
-        if tried.borrow().contains(&path) {
-            return None;
-        }
-        tried.borrow_mut().push(path.clone());
+        tried.first(ghosts, &path).then_some(())?;
         self = self.goes_first(l, path, ghosts, FOLLOWS + 1)?;
         // With no robot making room, the final move is a detour of `l`
         // alone around paths the shortener's passes have already searched
