@@ -524,6 +524,27 @@ mod tests {
         assert!(verified(&plane, &led) >= MARGIN_MM - super::super::MIN_STEP_MM);
     }
 
+    /// Robot 1 reaching out (alpha 120, beta 0) puts its fibre where
+    /// robot 0's target puts robot 0's; folded, it keeps clear.
+    #[test]
+    fn a_stop_over_a_neighbours_target_shuts_it_out() {
+        let (plane, paths, targets) = held();
+        let s = shortener(&plane, &paths);
+        let trial = Replan::new(&s, &paths, &targets, f64::INFINITY);
+        assert!(trial.shuts_out(1, JointAngles::new(120.0, 0.0)));
+        assert!(!trial.shuts_out(1, JointAngles::FOLDED));
+    }
+
+    #[test]
+    fn a_path_tried_again_with_the_same_ghosts_is_not_new() {
+        let (_, paths, _) = held();
+        let tried = Tried::default();
+        assert!(tried.first(&[1], &paths[0]));
+        assert!(!tried.first(&[1], &paths[0]));
+        assert!(tried.first(&[], &paths[0]));
+        assert!(tried.first(&[1], &paths[1]));
+    }
+
     #[test]
     fn a_disabled_neighbour_does_not_make_room() {
         let (mut plane, paths, targets) = held();
