@@ -6,7 +6,7 @@
 //! is searched as if its movable neighbours were not there, and then each
 //! neighbour that path would come too close to searches its own around it
 //! (and around the ones replanned before it), leaving its path before they
-//! would meet; one that finds no such path may lead in turn, once. Taken
+//! would meet; one that finds no such path may lead in turn, and one making room for that one may too ([`FOLLOWS`]). Taken
 //! only when every one of them is found, all arrive before the latest
 //! robot did, and each changed path keeps the margin from everything over
 //! the whole plan; otherwise nothing changes.
@@ -40,8 +40,12 @@ use super::super::sampling::Mover;
 use super::{MIN_GAIN_S, Shortener, detour, speed_of};
 
 /// How many times over a robot making room may lead in turn
-/// ([`Replan::make_room`]).
-const FOLLOWS: usize = 1;
+/// ([`Replan::make_room`]). Twice over rather than once (measured with
+/// the failing tries cut, `docs/algorithm.md`): the mean ratio to the
+/// lower bound on `hex:1000` seeds 0 to 23 1.2658 -> 1.2330, on `hex:500`
+/// seeds 0 to 23 1.2860 -> 1.2789, on 200 bench scenarios 1.1222 ->
+/// 1.1156 (10 sooner, 2 later), for 6, 29 and 46 per cent more planning.
+const FOLLOWS: usize = 2;
 
 /// Where no lead blind to the robots in the way is found, the leader's
 /// path is searched seeing them, as they move on their paths, for the
