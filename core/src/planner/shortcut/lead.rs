@@ -6,10 +6,11 @@
 //! is searched as if its movable neighbours were not there, and then each
 //! neighbour that path would come too close to searches its own around it
 //! (and around the ones replanned before it), leaving its path before they
-//! would meet; one that finds no such path may lead in turn, and one making room for that one may too ([`FOLLOWS`]). Taken
-//! only when every one of them is found, all arrive before the latest
-//! robot did, and each changed path keeps the margin from everything over
-//! the whole plan; otherwise nothing changes.
+//! would meet; one that finds no such path may lead in turn, and one
+//! making room for that one may too ([`FOLLOWS`]). Taken only when every
+//! one of them is found, all arrive before the latest robot did, and each
+//! changed path keeps the margin from everything over the whole plan;
+//! otherwise nothing changes.
 //!
 //! Where no lead blind to its neighbours is found, the latest robot's
 //! path sees them for its first seconds ([`GHOSTS_SEEN_S`]): it then asks
