@@ -307,7 +307,6 @@ impl<'s, 'p> Replan<'s, 'p> {
     /// its path before `leave_by` (s), and each of them it comes too
     /// close to makes room ([`Self::make_room`], `depth - 1` more times
     /// leading in turn): the leader's move and a lead in turn alike.
-    /// Not followed where the path is one `tried` already.
     fn go_first(
         self,
         j: usize,
@@ -318,20 +317,21 @@ impl<'s, 'p> Replan<'s, 'p> {
         tried: &Tried,
     ) -> Option<Self> {
         let path = self.search_seeing(j, ghosts, seen_s, leave_by)?;
-        tried.first(ghosts, &path).then_some(())?;
-        self.goes_first(j, path, ghosts, depth)
+        self.goes_first(j, path, ghosts, depth, tried)
     }
 
     /// Robot `j` takes `path`, and each of `ghosts` it comes too close to
     /// makes room ([`Self::make_room`], `depth - 1` more times leading in
-    /// turn).
+    /// turn); not where the path is one `tried` already.
     fn goes_first(
         mut self,
         j: usize,
         path: RobotTrajectory,
         ghosts: &[usize],
         depth: usize,
+        tried: &Tried,
     ) -> Option<Self> {
+        tried.first(ghosts, &path).then_some(())?;
         self.set(j, path);
         for k in self.touched_by(j, ghosts) {
             self.make_room(k, depth - 1)?;
@@ -443,12 +443,15 @@ impl<'s, 'p> Replan<'s, 'p> {
         tried: &Tried,
     ) -> Option<Changes> {
         let at_s = way.end_s() - before_s;
-        if at_s <= 0.0 || self.shuts_out(l, way.at(at_s)) {
+        if at_s <= 0.0 {
             return None;
         }
-        let path = self.search_to(l, way.at(at_s), ghosts, seen_s, f64::INFINITY)?;
-        tried.first(ghosts, &path).then_some(())?;
-        self = self.goes_first(l, path, ghosts, FOLLOWS + 1)?;
+        let stop = way.at(at_s);
+        if self.shuts_out(l, stop) {
+            return None;
+        }
+        let path = self.search_to(l, stop, ghosts, seen_s, f64::INFINITY)?;
+        self = self.goes_first(l, path, ghosts, FOLLOWS + 1, tried)?;
         // With no robot making room, the final move is a detour of `l`
         // alone around paths the shortener's passes have already searched
         // its detours around: on 40 bench and 12 `hex:500` scenarios none
