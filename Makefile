@@ -33,6 +33,8 @@ fmt:
 lint:
 	cargo clippy --workspace --all-targets -- -D warnings
 	cargo clippy -p csa-core -p csa-frontend --target wasm32-unknown-unknown --all-targets -- -D warnings
+	# The doc comments are the reference: their links must resolve.
+	RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --document-private-items
 
 test-native:
 	cargo test --workspace

@@ -22,7 +22,7 @@ use crate::inputs::PlaneArgs;
 )]
 pub struct Args {
     /// A plan file, or a controller trajectory:
-    /// {"<id>": {"alpha": [[deg, s], ...], "beta": [[deg, s], ...]}}.
+    /// `{"<id>": {"alpha": [[deg, s], ...], "beta": [[deg, s], ...]}}`.
     file: PathBuf,
     #[command(flatten)]
     plane: PlaneArgs,

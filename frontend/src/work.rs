@@ -213,7 +213,7 @@ fn describe(plane: &FocalPlane, document: PlanDocument, params: &CapfParams) -> 
 }
 
 /// The fraction of working robots on target and the smallest clearance at
-/// [`CURVE_SAMPLES`] times over the motion.
+/// `CURVE_SAMPLES` (200) times over the motion.
 pub fn curves(plane: &FocalPlane, document: &PlanDocument) -> Curves {
     let trajectory = &document.plan.trajectory;
     let duration = trajectory.duration_s().max(1e-9);

@@ -64,7 +64,7 @@ pub fn observed(assignment: &Assignment, plan: &Plan) -> usize {
 }
 
 /// Assigns `targets` and plans the coordination from `start`, then
-/// [`revise`]s the assignment up to [`MAX_REVISIONS`] times.
+/// [`Job::revise`]s the assignment up to [`MAX_REVISIONS`] times.
 pub fn assign_and_plan(
     plane: &FocalPlane,
     start: &Configuration,

@@ -9,7 +9,7 @@
 //! rule's is taken when, against each neighbour still in such a move, the
 //! two capsules keep [`CLEAR_MM`] at every sampled instant from the start
 //! on (both paths as scheduled, each robot standing at its end afterwards).
-//! The samples are conservative advancement, as in [`crate::verify`]: the
+//! The samples are conservative advancement, as in [`crate::verify()`]: the
 //! next instant is where the clearance could first have fallen by half
 //! that margin at both robots' top arm-point speed, so between samples the
 //! capsules keep at least half of it.
