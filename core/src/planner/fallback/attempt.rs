@@ -6,7 +6,8 @@
 use crate::focal_plane::FocalPlane;
 use crate::robot::JointAngles;
 
-use super::retract::{PairMemo, Scope, advance, retract, retract_retrying, wave};
+use super::dead_end::PairMemo;
+use super::retract::{Scope, advance, retract, retract_retrying, wave};
 use super::search::Goal;
 use super::{CLUSTER_GROWTH, Wave, ring};
 

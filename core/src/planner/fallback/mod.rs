@@ -19,7 +19,7 @@
 //! A folded robot is a 15 mm stick through its base, and it can trap an arm
 //! that reaches past it; so a robot whose fold disc another arm reaches into
 //! folds after that arm, a folded robot may turn to let an arm out
-//! (`retract::make_way`), and a retraction that meets a dead end is tried again in
+//! ([`dead_end::make_way`]), and a retraction that meets a dead end is tried again in
 //! other (seeded) orders. Where no attempt brings a cluster in, a partial
 //! one ([`attempt_partly`]) brings in the robots that can go through.
 //! Each wave is safe by construction (cells keep a
@@ -36,6 +36,7 @@ use crate::robot::JointAngles;
 use crate::trajectory::RobotTrajectory;
 
 mod attempt;
+mod dead_end;
 mod memo;
 mod pair;
 mod retract;
@@ -44,7 +45,8 @@ mod sweep;
 mod timing;
 
 use attempt::{attempt_partly, find_attempt, straight_waves};
-use retract::{PairMemo, advance};
+use dead_end::PairMemo;
+use retract::advance;
 use sweep::Sweep;
 
 /// Orders of precedence tried for a retraction.
