@@ -605,6 +605,14 @@ mod tests {
     use crate::robot::RobotGeometry;
     use crate::{Scenario, ScenarioSpec};
 
+    /// Bench scenario `seed` and its assigned targets' angles.
+    fn assigned(plane: &FocalPlane, seed: u64) -> (Scenario, Vec<JointAngles>) {
+        let s = Scenario::generate(plane, &ScenarioSpec::uniform(plane, seed)).unwrap();
+        let a = assign(plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
+        let targets = a.final_configuration().angles;
+        (s, targets)
+    }
+
     /// The coarse pre-check only skips searches that fail: with and
     /// without it every search gives the same answer, on crowded
     /// configurations (every robot at its target but one, going there or
@@ -615,9 +623,7 @@ mod tests {
         let margin = 0.1;
         let (mut searches, mut failed) = (0, 0);
         for seed in 0..6 {
-            let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
-            let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
-            let targets = a.final_configuration().angles;
+            let (s, targets) = assigned(&plane, seed);
             for i in 0..plane.len() {
                 let mut world = targets.clone();
                 world[i] = s.start.angles[i];
@@ -654,9 +660,7 @@ mod tests {
         let _memo = memo::install(plane.len());
         let (mut far, mut near) = (0, 0);
         for seed in 0..4 {
-            let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
-            let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
-            let targets = a.final_configuration().angles;
+            let (_, targets) = assigned(&plane, seed);
             for i in 0..plane.len() {
                 let question =
                     memo::Question::of(i, targets[i], Goal::Retracted, margin, &[], true);
@@ -712,9 +716,7 @@ mod tests {
         let g = &plane.geometry;
         let (mut near, mut barred) = (0, 0);
         for (seed, margin) in [(0, 0.1_f64), (1, 0.1), (2, 0.6)] {
-            let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
-            let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
-            let targets = a.final_configuration().angles;
+            let (_, targets) = assigned(&plane, seed);
             for i in 0..plane.len() {
                 let clearance = |a: JointAngles| {
                     let c = plane.capsule(i, a);
@@ -807,9 +809,7 @@ mod tests {
         let margin = 0.1;
         let (mut partial, mut stuck) = (0, 0);
         for seed in 0..6 {
-            let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
-            let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
-            let targets = a.final_configuration().angles;
+            let (_, targets) = assigned(&plane, seed);
             for i in 0..plane.len() {
                 let full = search_from(&plane, i, &targets, Goal::Retracted, margin, &[]);
                 let part = search_from(&plane, i, &targets, Goal::Partly, margin, &[]);
