@@ -4,9 +4,10 @@
 //! its full speed (or one joint after the other: a folded robot turns to
 //! its target's alpha while a neighbour clears the room it deploys into),
 //! if that keeps the margin to every robot and fiducial it can touch as
-//! they actually move. Nothing else changes, so a change can
-//! only bring the robot in earlier, and the plan stays as safe as each
-//! check; the whole plan is verified independently afterwards anyway.
+//! they actually move ([`finish`], each change checked by [`check`]).
+//! Nothing else changes, so a change can only bring the robot in
+//! earlier, and the plan stays as safe as each check; the whole plan is
+//! verified independently afterwards anyway.
 //!
 //! Where no straight finish keeps clear, a robot among the last to arrive
 //! may take a **detour in space and time** ([`detour`]): its fastest path
