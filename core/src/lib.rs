@@ -23,8 +23,8 @@
 //! - [`planner`]: coordination by cooperative artificial potential fields
 //!   (eqs. 2-3), direct or two-phase (section 3.2).
 //! - [`trajectory`]: joint paths over time and the controller's JSON.
-//! - [`mod@verify`]: safety verification of any trajectory, independent of the
-//!   planner.
+//! - [`mod@verify`]: safety verification of any trajectory, independent of
+//!   the planner.
 //! - [`api`]: the gateway's WebSocket messages, shared by the console and
 //!   the gateway.
 //!

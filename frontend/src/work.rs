@@ -19,7 +19,7 @@ use crate::messages::{
 };
 
 /// Samples of the curves over a motion.
-const CURVE_SAMPLES: usize = 200;
+pub const CURVE_SAMPLES: usize = 200;
 
 /// The plane of `setup`, disabled robots marked, joint speeds applied.
 pub fn plane(setup: &Setup) -> Result<FocalPlane, String> {
@@ -213,7 +213,7 @@ fn describe(plane: &FocalPlane, document: PlanDocument, params: &CapfParams) -> 
 }
 
 /// The fraction of working robots on target and the smallest clearance at
-/// `CURVE_SAMPLES` (200) times over the motion.
+/// [`CURVE_SAMPLES`] times over the motion.
 pub fn curves(plane: &FocalPlane, document: &PlanDocument) -> Curves {
     let trajectory = &document.plan.trajectory;
     let duration = trajectory.duration_s().max(1e-9);

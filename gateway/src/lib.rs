@@ -14,7 +14,8 @@
 //! - [`review`]: the server-side verification of a submitted plan.
 //! - [`rules`]: who may do what; the approval rules.
 //! - [`actions`]: what each WebSocket request does.
-//! - [`mod@bench`]: the bus (simulated bench or SocketCAN) and dispatches on it.
+//! - [`mod@bench`]: the bus (simulated bench or SocketCAN) and dispatches
+//!   on it.
 //! - [`http`], [`ws`]: the routes and one WebSocket connection.
 
 pub mod accounts;

@@ -17,14 +17,14 @@
 //!    production planner plans from the folded state in reverse.
 //!
 //! A folded robot is a 15 mm stick through its base, and it can trap an arm
-//! that reaches past it; so a robot whose fold disc another arm reaches into
-//! folds after that arm, a folded robot may turn to let an arm out
-//! ([`dead_end::make_way`]), and a retraction that meets a dead end is tried again in
-//! other (seeded) orders. Where no attempt brings a cluster in, a partial
-//! one ([`attempt_partly`]) brings in the robots that can go through.
-//! Each wave is safe by construction (cells keep a
-//! margin to everything standing still, steps near contact are checked in
-//! between, and nothing else in reach moves); the whole plan is verified
+//! that reaches past it; so a robot whose fold disc another arm reaches
+//! into folds after that arm, a folded robot may turn to let an arm out
+//! ([`dead_end::make_way`]), and a retraction that meets a dead end is
+//! tried again in other (seeded) orders. Where no attempt brings a cluster
+//! in, a partial one ([`attempt_partly`]) brings in the robots that can go
+//! through. Each wave is safe by construction (cells keep a margin to
+//! everything standing still, steps near contact are checked in between,
+//! and nothing else in reach moves); the whole plan is verified
 //! independently anyway.
 
 use std::collections::BTreeSet;

@@ -4,11 +4,11 @@
 //! Where each of two unfolded arms is the only thing in the other's way
 //! (robots 3945 and 4166 of `hex:5000`, seed 0, from their targets), no
 //! single-robot search gets either out, and no pose of one found by
-//! [`super::dead_end::make_way`] frees the other. Searching the pair's joint space
-//! (4-D) finds the dance: one steps back, the other slips by. Moves
-//! alternate between the two robots, each with the other standing still,
-//! so every segment is an ordinary fallback move (a wave of one robot) and
-//! the sweep rule schedules them as any other.
+//! [`super::dead_end::make_way`] frees the other. Searching the pair's
+//! joint space (4-D) finds the dance: one steps back, the other slips by.
+//! Moves alternate between the two robots, each with the other standing
+//! still, so every segment is an ordinary fallback move (a wave of one
+//! robot) and the sweep rule schedules them as any other.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
