@@ -135,7 +135,8 @@ impl Shortener<'_> {
         let due = outcomes[l].arrival_s - MIN_GAIN_S;
         // The neighbours in the way of its fastest path among the rest:
         // all of them make room, or else each one alone.
-        let start = Replan::new(self, paths, targets, due);
+        let waits = detour::Waits::default();
+        let start = Replan::new(self, paths, targets, due, &waits);
         let touched = start
             .in_the_way(l, &start.movable(l), f64::INFINITY)
             .ok_or_else(Vec::new)?;
@@ -189,6 +190,8 @@ struct Replan<'s, 'p> {
     targets: &'s [JointAngles],
     due: f64,
     changed: Vec<usize>,
+    /// What this lead's searches share.
+    waits: &'s detour::Waits,
 }
 
 impl<'s, 'p> Replan<'s, 'p> {
@@ -197,6 +200,7 @@ impl<'s, 'p> Replan<'s, 'p> {
         paths: &[RobotTrajectory],
         targets: &'s [JointAngles],
         due: f64,
+        waits: &'s detour::Waits,
     ) -> Self {
         Self {
             s: Shortener {
@@ -209,6 +213,7 @@ impl<'s, 'p> Replan<'s, 'p> {
             targets,
             due,
             changed: Vec::new(),
+            waits,
         }
     }
 
@@ -245,6 +250,7 @@ impl<'s, 'p> Replan<'s, 'p> {
             margin_mm: self.s.margin_mm,
             ghosts,
             ghosts_seen_s: seen_s,
+            waits: Some(self.waits),
         };
         detour::detour(&others, i, goal, self.due, leave_by)
             .ok()
@@ -263,7 +269,7 @@ impl<'s, 'p> Replan<'s, 'p> {
     fn fork(&self) -> Self {
         Self {
             changed: self.changed.clone(),
-            ..Self::new(&self.s, &self.paths, self.targets, self.due)
+            ..Self::new(&self.s, &self.paths, self.targets, self.due, self.waits)
         }
     }
 
@@ -538,7 +544,8 @@ mod tests {
     fn a_stop_over_a_neighbours_target_shuts_it_out() {
         let (plane, paths, targets) = held();
         let s = shortener(&plane, &paths);
-        let trial = Replan::new(&s, &paths, &targets, f64::INFINITY);
+        let waits = detour::Waits::default();
+        let trial = Replan::new(&s, &paths, &targets, f64::INFINITY, &waits);
         assert!(trial.shuts_out(1, JointAngles::new(120.0, 0.0)));
         assert!(!trial.shuts_out(1, JointAngles::FOLDED));
     }

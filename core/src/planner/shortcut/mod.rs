@@ -328,6 +328,7 @@ impl Shortener<'_> {
             margin_mm: self.margin_mm,
             ghosts: &[],
             ghosts_seen_s: 0.0,
+            waits: None,
         };
         let (path, leave) = detour::detour(&others, i, target, due - MIN_GAIN_S, f64::INFINITY)?;
         let arrival = path.end_s();

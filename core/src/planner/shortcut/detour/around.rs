@@ -80,6 +80,8 @@ pub(super) struct Around<'a> {
     blocks: Vec<Vec<(DVec2, f64)>>,
     /// Per neighbour, whether it ever barred a step or a wait checked.
     barred: Vec<Cell<bool>>,
+    /// Per neighbour, its number in [`Others::waits`], where there is one.
+    standings: Vec<u32>,
 }
 
 /// Steps per block of [`Around::blocks`]: a block whose disc is far
@@ -115,6 +117,12 @@ impl<'a> Around<'a> {
                 }
             })
             .collect();
+        let standings = w.waits.map_or_else(Vec::new, |waits| {
+            nbrs.iter()
+                .zip(&seen)
+                .map(|(&n, &seen)| waits.standing(n, &w.paths[n], w.speed[n], seen, w.margin_mm))
+                .collect()
+        });
         let moving_until: Vec<f64> = nbrs.iter().map(|&n| w.paths[n].end_s()).collect();
         let last_end = moving_until.iter().copied().fold(0.0, f64::max);
         let steps = ((last_end / STEP_S).ceil() as u32).max(horizon) + 1;
@@ -159,6 +167,7 @@ impl<'a> Around<'a> {
             .collect();
         Self {
             seen,
+            standings,
             barred: vec![Cell::new(false); nbrs.len()],
             travel,
             blocks,
@@ -329,7 +338,8 @@ impl<'a> Around<'a> {
     /// The safe intervals [first, last] (steps) of standing at `a` from
     /// step `from` to step `last`: the runs of steps it may be waited in. A
     /// neighbour is checked step by step only in the blocks of steps where
-    /// its bounding disc comes near enough.
+    /// its bounding disc comes near enough ([`Self::barred_waits`]), and
+    /// what it bars is taken from [`Others::waits`] where that has it.
     pub(super) fn intervals(
         &self,
         a: JointAngles,
@@ -339,42 +349,27 @@ impl<'a> Around<'a> {
     ) -> Vec<(u32, u32)> {
         let mut ok: Vec<bool> = (0..last).map(|k| k >= from).collect();
         for j in 0..self.nbrs.len() {
-            let v_n = self.w.speed[self.nbrs[j]];
-            let keep = self.w.margin_mm + v_n * STEP_S / 2.0;
-            for (b, &(centre, radius)) in self.blocks[j].iter().enumerate() {
-                let first = b as u32 * BLOCK;
-                if first >= last.min(self.seen[j]) {
-                    break;
+            if self.near_blocks(c, j, from, last).next().is_none() {
+                continue;
+            }
+            // Neighbour j is marked barring ([`Self::barring`]) where it
+            // fails a step no neighbour before it failed: as when a step
+            // was checked only while it was still open.
+            let mut take = |steps: &[u32]| {
+                let mut bars = false;
+                for &k in steps {
+                    bars |= std::mem::replace(&mut ok[k as usize], false);
                 }
-                if first + BLOCK <= from {
-                    continue;
+                if bars {
+                    self.barred[j].set(true);
                 }
-                if c.mid.distance(centre) - c.reach - radius >= keep {
-                    continue;
+            };
+            let work_out = || self.barred_waits(a, c, from, last, j);
+            match self.w.waits {
+                Some(waits) => {
+                    waits.barred(self.i, a, (from, last), self.standings[j], work_out, take);
                 }
-                // A wait over step k keeps the margin where the capsule
-                // keeps `keep` at both ends (each end's clearance worked
-                // out once, and handed on). Over the step only the
-                // neighbour moves, by at most its travel: the clearance
-                // after it is at least the one before less that, and where
-                // that keeps `keep` by a rounding hair nothing is worked
-                // out (a neighbour standing still is checked once).
-                let mut end = c.bounded(&self.at(first)[j], keep);
-                for k in first..(first + BLOCK).min(last).min(self.seen[j]) {
-                    let floor = end.0 - self.travel[k as usize * self.nbrs.len() + j];
-                    let next = if floor >= keep + HAIR_MM {
-                        (floor, None)
-                    } else {
-                        c.bounded(&self.at(k + 1)[j], keep)
-                    };
-                    if ok[k as usize]
-                        && end.0.min(next.0) < keep
-                        && !self.pair_clear((a, c), (a, c), k, j, [end.1, next.1])
-                    {
-                        ok[k as usize] = false;
-                    }
-                    end = next;
-                }
+                None => take(&work_out()),
             }
         }
         let fiducials_ok = self
@@ -397,6 +392,78 @@ impl<'a> Around<'a> {
             out.push((f, last));
         }
         out
+    }
+
+    /// The first steps of the blocks from step `from` to before `last`
+    /// where neighbour j's bounding disc comes near enough to a wait at
+    /// `c` to be checked step by step.
+    fn near_blocks(
+        &self,
+        c: &Standing,
+        j: usize,
+        from: u32,
+        last: u32,
+    ) -> impl Iterator<Item = u32> {
+        let keep = self.keep_waiting(j);
+        let until = last.min(self.seen[j]);
+        self.blocks[j]
+            .iter()
+            .enumerate()
+            .map(|(b, disc)| (b as u32 * BLOCK, disc))
+            .take_while(move |&(first, _)| first < until)
+            .filter(move |&(first, &(centre, radius))| {
+                first + BLOCK > from && c.mid.distance(centre) - c.reach - radius < keep
+            })
+            .map(|(first, _)| first)
+    }
+
+    /// What a wait beside neighbour j keeps (mm): the margin, and half of
+    /// the neighbour's top travel over a step.
+    fn keep_waiting(&self, j: usize) -> f64 {
+        self.w.margin_mm + self.w.speed[self.nbrs[j]] * STEP_S / 2.0
+    }
+
+    /// The steps from `from` to before `last` that a wait at `a` (capsule
+    /// `c`) cannot be held over for neighbour j alone, in order.
+    fn barred_waits(
+        &self,
+        a: JointAngles,
+        c: &Standing,
+        from: u32,
+        last: u32,
+        j: usize,
+    ) -> Vec<u32> {
+        let keep = self.keep_waiting(j);
+        let until = last.min(self.seen[j]);
+        let mut barred = Vec::new();
+        for first in self.near_blocks(c, j, from, last) {
+            // A wait over step k keeps the margin where the capsule keeps
+            // `keep` at both ends (each end's clearance worked out once,
+            // and handed on). Over the step only the neighbour moves, by
+            // at most its travel: the clearance after it is at least the
+            // one before less that, and where that keeps `keep` by a
+            // rounding hair nothing is worked out (a neighbour standing
+            // still is checked once). Each step's verdict is the same
+            // wherever the run starts: a bound under `keep` is the
+            // clearance itself.
+            let k0 = first.max(from);
+            let mut end = c.bounded(&self.at(k0)[j], keep);
+            for k in k0..(first + BLOCK).min(until) {
+                let floor = end.0 - self.travel[k as usize * self.nbrs.len() + j];
+                let next = if floor >= keep + HAIR_MM {
+                    (floor, None)
+                } else {
+                    c.bounded(&self.at(k + 1)[j], keep)
+                };
+                if end.0.min(next.0) < keep
+                    && !self.pair_clear_unmarked((a, c), (a, c), k, j, [end.1, next.1])
+                {
+                    barred.push(k);
+                }
+                end = next;
+            }
+        }
+        barred
     }
 }
 

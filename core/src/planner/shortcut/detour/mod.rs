@@ -28,6 +28,7 @@
 //! its Wasm build.
 
 mod around;
+mod waits;
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -41,6 +42,7 @@ use crate::trajectory::{JointPath, RobotTrajectory};
 
 use super::up_to;
 use around::{Around, Standing};
+pub(super) use waits::Waits;
 
 /// The lattice's time step (s): 6 degrees a step at 12 deg/s. Measured on
 /// 100 bench scenarios against 0.25 s (`docs/algorithm.md`): nearly the
@@ -66,6 +68,8 @@ pub(super) struct Others<'a> {
     /// Until when the ghosts are seen all the same, on their paths (s):
     /// 0 for not at all.
     pub ghosts_seen_s: f64,
+    /// What the searches of one lead share, where they do.
+    pub waits: Option<&'a Waits>,
 }
 
 /// A search state: a lattice cell (steps from the target in alpha and
@@ -504,6 +508,7 @@ mod tests {
             margin_mm: MARGIN_MM,
             ghosts: &[],
             ghosts_seen_s: 0.0,
+            waits: None,
         };
         let due = paths[0].end_s();
         let start = Configuration {
@@ -563,6 +568,7 @@ mod tests {
                 margin_mm: MARGIN_MM,
                 ghosts: &[1],
                 ghosts_seen_s: seen_s,
+                waits: None,
             };
             detour(&others, 0, target, due, f64::INFINITY)
                 .expect("a detour")
@@ -595,6 +601,50 @@ mod tests {
         assert!(seen.end_s() >= blind.end_s());
     }
 
+    /// Searches sharing what they worked out ([`Waits`]) find what each
+    /// finds alone: robot 0 of [`turning_away`] seeing robot 1 all along,
+    /// for a while, blind to it, and for a while again (a search seeing a
+    /// neighbour for less must not take what one seeing it for longer
+    /// kept); due when it is now, and too soon to make (robot 1 bars it).
+    #[test]
+    fn searches_sharing_waits_find_what_each_finds_alone() {
+        let (plane, paths, target, speed) = turning_away();
+        let waits = Waits::default();
+        let search = |due: f64, seen_s: f64, waits: Option<&Waits>| {
+            let others = Others {
+                plane: &plane,
+                paths: &paths,
+                speed: &speed,
+                margin_mm: MARGIN_MM,
+                ghosts: if seen_s.is_finite() { &[1] } else { &[] },
+                ghosts_seen_s: if seen_s.is_finite() { seen_s } else { 0.0 },
+                waits,
+            };
+            detour(&others, 0, target, due, f64::INFINITY)
+        };
+        let (mut found, mut barred) = (0, 0);
+        for due in [paths[0].end_s(), 20.0] {
+            for seen_s in [f64::INFINITY, 20.0, 10.0, 0.0, 10.0, 20.0] {
+                let alone = search(due, seen_s, None);
+                let shared = search(due, seen_s, Some(&waits));
+                match (alone, shared) {
+                    (Ok((a, la)), Ok((s, ls))) => {
+                        assert!(a == s && la == ls, "due {due} s, seen {seen_s} s");
+                        found += 1;
+                    }
+                    (Err(a), Err(s)) => {
+                        assert_eq!(a, s, "due {due} s, seen {seen_s} s");
+                        barred += usize::from(a == NoDetour::Barred { by: vec![1] });
+                    }
+                    _ => panic!("due {due} s, seen {seen_s} s: one found a detour, one not"),
+                }
+            }
+        }
+        println!("{found} found, {barred} barred by robot 1");
+        assert!(found > 0 && barred > 0, "{found} found, {barred} barred");
+        assert!(waits.len() > 0);
+    }
+
     /// With a neighbour standing over its target for good, there is no
     /// detour to take.
     #[test]
@@ -624,6 +674,7 @@ mod tests {
             margin_mm: MARGIN_MM,
             ghosts: &[],
             ghosts_seen_s: 0.0,
+            waits: None,
         };
         // Robot 1 is what bars it, and so it stays while robot 1 stays.
         match detour(&others, 0, target, 60.0, f64::INFINITY) {
