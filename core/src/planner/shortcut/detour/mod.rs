@@ -30,7 +30,7 @@
 mod around;
 mod waits;
 
-use std::cmp::Ordering;
+use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 use std::rc::Rc;
 
@@ -108,32 +108,36 @@ enum Parent {
 /// An open entry, least first: its estimated arrival (s); among equals,
 /// the estimate before it was raised to when the target is free (on that
 /// plateau the later steps first expanded intervals over and over), then
-/// the later step (nearer the goal).
-#[derive(PartialEq)]
-struct Open {
-    f: f64,
-    /// The estimate before it is raised to when the target is free (s).
-    raw: f64,
-    k: u32,
-    state: u32,
-}
+/// the later step (nearer the goal), then the state entered first. Kept
+/// as one key of integers ordered as those are: the open list compares
+/// keys at every push and pop (with the four compared one by one, 8 % of
+/// the planning time of `hex:100` seed 0 went to its pops, by `perf`).
+#[derive(PartialEq, Eq, PartialOrd, Ord)]
+struct Open(Reverse<(u64, u64, u64)>);
 
-impl Eq for Open {}
+impl Open {
+    /// The entry of `state`, at step `k`, estimated to arrive at `f` (s),
+    /// `raw` (s) before the estimate was raised.
+    fn new(f: f64, raw: f64, k: u32, state: u32) -> Self {
+        Self(Reverse((
+            total_order(f),
+            total_order(raw),
+            (u64::from(u32::MAX - k) << 32) | u64::from(state),
+        )))
+    }
 
-impl Ord for Open {
-    fn cmp(&self, other: &Self) -> Ordering {
-        other
-            .f
-            .total_cmp(&self.f)
-            .then(other.raw.total_cmp(&self.raw))
-            .then(self.k.cmp(&other.k))
-            .then(other.state.cmp(&self.state))
+    fn state(&self) -> u32 {
+        (self.0.0.2 & u64::from(u32::MAX)) as u32
     }
 }
 
-impl PartialOrd for Open {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
+/// `x`'s bits as an integer ordered as [`f64::total_cmp`] orders them.
+fn total_order(x: f64) -> u64 {
+    let bits = x.to_bits();
+    if bits >> 63 == 1 {
+        !bits
+    } else {
+        bits | (1 << 63)
     }
 }
 
@@ -338,12 +342,8 @@ impl Frontier {
             if s.checked_to.is_none() {
                 self.best.insert(key, s.k);
             }
-            self.open.push(Open {
-                f,
-                raw,
-                k: s.k,
-                state: self.states.len() as u32,
-            });
+            self.open
+                .push(Open::new(f, raw, s.k, self.states.len() as u32));
             self.states.push(s);
         }
     }
@@ -352,7 +352,8 @@ impl Frontier {
     /// state is expanded once per cell and interval, an unchecked one
     /// only while no checked state reaches them as early.
     fn pop(&mut self) -> Option<(u32, State)> {
-        while let Some(Open { state, .. }) = self.open.pop() {
+        while let Some(open) = self.open.pop() {
+            let state = open.state();
             let s = self.states[state as usize];
             let key = (s.cell, s.interval);
             let best = self.best.get(&key).copied().unwrap_or(u32::MAX);
@@ -599,6 +600,31 @@ mod tests {
             closest(&seen, 20.0)
         );
         assert!(seen.end_s() >= blind.end_s());
+    }
+
+    /// The open list's keys order as [`f64::total_cmp`] and the entries'
+    /// fields do.
+    #[test]
+    fn open_entries_order_as_their_fields() {
+        let xs = [-3.5, -0.0, 0.0, 1e-300, 0.25, 12.0, 40.5, f64::INFINITY];
+        for a in xs {
+            for b in xs {
+                assert_eq!(
+                    total_order(a).cmp(&total_order(b)),
+                    a.total_cmp(&b),
+                    "{a} {b}"
+                );
+            }
+        }
+        // Least estimate first, then least raw estimate, later step, first state.
+        let mut open = BinaryHeap::new();
+        for (f, raw, k, state) in [(3.0, 1.0, 2, 0), (2.0, 2.0, 1, 1), (2.0, 1.0, 1, 2)] {
+            open.push(Open::new(f, raw, k, state));
+        }
+        open.push(Open::new(2.0, 1.0, 4, 3));
+        open.push(Open::new(2.0, 1.0, 4, 4));
+        let popped: Vec<u32> = std::iter::from_fn(|| open.pop().map(|o| o.state())).collect();
+        assert_eq!(popped, [3, 4, 2, 1, 0]);
     }
 
     /// Searches sharing what they worked out ([`Waits`]) find what each
