@@ -126,6 +126,7 @@ impl Open {
         )))
     }
 
+    /// The state this is the entry of.
     fn state(&self) -> u32 {
         (self.0.0.2 & u64::from(u32::MAX)) as u32
     }
