@@ -226,7 +226,41 @@ impl<'a> Around<'a> {
         self.fiducials.iter().all(|f| {
             from.1.capsule.clearance_to_circle(f) >= keep
                 && to.1.capsule.clearance_to_circle(f) >= keep
-        }) && (0..self.nbrs.len()).all(|j| self.pair_clear(from, to, k, j, [None; 2]))
+        }) && (0..self.nbrs.len()).all(|j| {
+            if self.quickly_clear(from, to, k, j) {
+                return true;
+            }
+            let Some(waits) = self.w.waits else {
+                return self.pair_clear(from, to, k, j, [None; 2]);
+            };
+            let clear = waits.step_clear(self.i, (from.0, to.0), k, self.standings[j], || {
+                self.pair_clear_unmarked(from, to, k, j, [None; 2])
+            });
+            if !clear {
+                self.barred[j].set(true);
+            }
+            clear
+        })
+    }
+
+    /// Whether the step keeps the margin from neighbour j by the quick
+    /// bound alone (see [`Around::pair_clear`]), or the neighbour is not
+    /// seen then.
+    fn quickly_clear(
+        &self,
+        (from, c0): (JointAngles, &Standing),
+        (to, c1): (JointAngles, &Standing),
+        k: u32,
+        j: usize,
+    ) -> bool {
+        if k >= self.seen[j] {
+            return true;
+        }
+        let g = &self.w.plane.geometry;
+        let mine = g.arm_travel_mm((to.alpha - from.alpha).abs(), (to.beta - from.beta).abs());
+        let their_travel = self.travel[k as usize * self.nbrs.len() + j];
+        let need = 2.0 * self.w.margin_mm + mine + their_travel;
+        c0.bound(&self.at(k)[j]) + c1.bound(&self.at(k + 1)[j]) >= need
     }
 
     /// Whether the step keeps the margin from neighbour j: where both ends

@@ -672,6 +672,84 @@ mod tests {
         assert!(waits.len() > 0);
     }
 
+    /// The same on bench plans, as a lead searches: the latest robots,
+    /// each blind to one neighbour or seeing it for a while, around the
+    /// plan's paths and around the same paths with that neighbour
+    /// setting off a second later, all sharing one table per scenario.
+    #[test]
+    fn searches_sharing_waits_find_what_each_finds_alone_on_the_bench() {
+        use crate::assignment::{AssignmentOptions, assign};
+        use crate::planner::{CapfParams, Coordination, plan};
+        use crate::{Scenario, ScenarioSpec};
+        let plane = FocalPlane::bench19();
+        let g = &plane.geometry;
+        let (mut found, mut none) = (0, 0);
+        for seed in 0..2 {
+            let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
+            let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
+            let targets = a.final_configuration();
+            let made = plan(
+                &plane,
+                &s.start,
+                &targets,
+                Coordination::Direct,
+                &CapfParams::default(),
+            )
+            .unwrap();
+            let paths = made.trajectory.robots;
+            let speed_of = |paths: &[RobotTrajectory]| -> Vec<f64> {
+                paths
+                    .iter()
+                    .map(|p| g.arm_travel_mm(p.alpha.max_speed_dps(), p.beta.max_speed_dps()))
+                    .collect()
+            };
+            let mut latest: Vec<usize> = (0..plane.len()).collect();
+            latest.sort_by(|&x, &y| paths[y].end_s().total_cmp(&paths[x].end_s()));
+            let waits = Waits::default();
+            for &i in &latest[..3] {
+                let due = paths[i].end_s();
+                for &j in plane.neighbours(i) {
+                    let mut later = paths.clone();
+                    let delay = |p: &JointPath| JointPath {
+                        points: std::iter::once(p.points[0])
+                            .chain(p.points.iter().map(|&(t, x)| (t + 1.0, x)))
+                            .collect(),
+                    };
+                    later[j].alpha = delay(&paths[j].alpha);
+                    later[j].beta = delay(&paths[j].beta);
+                    for (paths, seen_s) in [(&paths, 0.0), (&later, 3.0), (&paths, 3.0)] {
+                        let speed = speed_of(paths);
+                        let search = |waits: Option<&Waits>| {
+                            let others = Others {
+                                plane: &plane,
+                                paths,
+                                speed: &speed,
+                                margin_mm: MARGIN_MM,
+                                ghosts: &[j],
+                                ghosts_seen_s: seen_s,
+                                waits,
+                            };
+                            detour(&others, i, targets.angles[i], due, f64::INFINITY)
+                        };
+                        match (search(None), search(Some(&waits))) {
+                            (Ok(alone), Ok(shared)) => {
+                                assert!(alone == shared, "seed {seed} robots {i}, {j}");
+                                found += 1;
+                            }
+                            (Err(alone), Err(shared)) => {
+                                assert_eq!(alone, shared, "seed {seed} robots {i}, {j}");
+                                none += 1;
+                            }
+                            _ => panic!("seed {seed} robots {i}, {j}: found by one only"),
+                        }
+                    }
+                }
+            }
+        }
+        println!("{found} found, {none} none");
+        assert!(found > 0 && none > 0, "{found} found, {none} none");
+    }
+
     /// With a neighbour standing over its target for good, there is no
     /// detour to take.
     #[test]

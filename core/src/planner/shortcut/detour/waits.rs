@@ -1,5 +1,6 @@
 //! What a lead's searches share: where a robot standing at a lattice
-//! cell could not wait because of one neighbour.
+//! cell could not wait because of one neighbour, and whether a step
+//! between two cells keeps clear of one.
 //!
 //! A lead ([`super::super::lead`]) searches the same robots again and
 //! again, each time with one or two neighbours on other paths: the leader
@@ -12,7 +13,10 @@
 //! a search worked out is taken by the next one wherever that neighbour
 //! is as it was. On `csa plan --layout hex:100 --seed 0 --revisions 0`
 //! 58 % of the (cell, neighbour) checks that came near enough to check a
-//! step were repeats within one lead (`docs/algorithm.md`).
+//! step were repeats within one lead (`docs/algorithm.md`). So with the
+//! steps between cells: whether one keeps the margin from a neighbour is
+//! kept where the quick bound does not settle it (130,000 such checks
+//! there, 87,000 of them repeats).
 //!
 //! Kept for one lead only. Kept for the whole shortening instead (up to
 //! [`MOST_KEPT`] entries), the same plans took fewer instructions on
@@ -32,9 +36,15 @@ use crate::trajectory::RobotTrajectory;
 /// step, and the neighbour's [`Waits::standing`].
 type Key = (u32, u64, u64, u32, u32, u32);
 
-/// The most (cell, neighbour) entries kept, a guard on memory: past it
-/// they are all dropped, and the searches start keeping them again. About
-/// 80 bytes each with their steps, 10 MB at most. On `csa plan --layout
+/// A step between two cells for one neighbour as it stands: the robot,
+/// the bits of the two cells' joint angles, the step, and the
+/// neighbour's [`Waits::standing`].
+type Step = (u32, [u64; 4], u32, u32);
+
+/// The most (cell, neighbour) entries kept, and the most steps between
+/// cells, a guard on memory: past it they are all dropped, and the
+/// searches start keeping them again. About 80 bytes each with their
+/// steps, 10 MB at most (and 7 MB of steps). On `csa plan --layout
 /// hex:100 --seed 0 --revisions 0` the largest of its 8 leads kept 93,394
 /// (282,434 in all), on `hex:500` seeds 0 and 3 49,626 and 62,069.
 const MOST_KEPT: usize = 1 << 17;
@@ -48,6 +58,9 @@ pub(in crate::planner::shortcut) struct Waits {
     /// one from before never reads another neighbour's entry.
     standings: RefCell<(FxHashMap<Vec<u64>, u32>, u32)>,
     barred: RefCell<FxHashMap<Key, Box<[u32]>>>,
+    /// Per step between two cells, and neighbour, whether it keeps the
+    /// margin.
+    steps: RefCell<FxHashMap<Step, bool>>,
 }
 
 impl Waits {
@@ -118,5 +131,30 @@ impl Waits {
             self.standings.borrow_mut().0.clear();
         }
         barred.insert(key, steps.into_boxed_slice());
+    }
+
+    /// Whether robot `i` stepping from `a` to `b` over step `k` keeps the
+    /// margin from the neighbour numbered `standing`, worked out by
+    /// `work_out` where not known yet.
+    pub(super) fn step_clear(
+        &self,
+        i: usize,
+        (a, b): (JointAngles, JointAngles),
+        k: u32,
+        standing: u32,
+        work_out: impl FnOnce() -> bool,
+    ) -> bool {
+        let bits = [a.alpha, a.beta, b.alpha, b.beta].map(f64::to_bits);
+        let key = (i as u32, bits, k, standing);
+        if let Some(&clear) = self.steps.borrow().get(&key) {
+            return clear;
+        }
+        let clear = work_out();
+        let mut steps = self.steps.borrow_mut();
+        if steps.len() >= MOST_KEPT {
+            *steps = FxHashMap::default();
+        }
+        steps.insert(key, clear);
+        clear
     }
 }
