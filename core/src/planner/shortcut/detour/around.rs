@@ -236,11 +236,17 @@ impl<'a> Around<'a> {
             let clear = waits.step_clear(self.i, (from.0, to.0), k, self.standings[j], || {
                 self.pair_clear_unmarked(from, to, k, j, [None; 2])
             });
-            if !clear {
-                self.barred[j].set(true);
-            }
-            clear
+            self.marked(j, clear)
         })
+    }
+
+    /// `clear`, with neighbour j marked as barring ([`Around::barring`])
+    /// where it is not.
+    fn marked(&self, j: usize, clear: bool) -> bool {
+        if !clear {
+            self.barred[j].set(true);
+        }
+        clear
     }
 
     /// Whether the step keeps the margin from neighbour j by the quick
@@ -256,11 +262,19 @@ impl<'a> Around<'a> {
         if k >= self.seen[j] {
             return true;
         }
+        let (_, _, need) = self.motion(from, to, k, j);
+        c0.bound(&self.at(k)[j]) + c1.bound(&self.at(k + 1)[j]) >= need
+    }
+
+    /// Over step k from `from` to `to`: how far robot i's capsule points
+    /// move at most, how far neighbour j's do, and what the clearances at
+    /// the two ends must sum to for the step to keep the margin from it
+    /// (mm): the clearance stays at least (c0 + c1 - moved) / 2.
+    fn motion(&self, from: JointAngles, to: JointAngles, k: u32, j: usize) -> (f64, f64, f64) {
         let g = &self.w.plane.geometry;
         let mine = g.arm_travel_mm((to.alpha - from.alpha).abs(), (to.beta - from.beta).abs());
-        let their_travel = self.travel[k as usize * self.nbrs.len() + j];
-        let need = 2.0 * self.w.margin_mm + mine + their_travel;
-        c0.bound(&self.at(k)[j]) + c1.bound(&self.at(k + 1)[j]) >= need
+        let theirs = self.travel[k as usize * self.nbrs.len() + j];
+        (mine, theirs, 2.0 * self.w.margin_mm + mine + theirs)
     }
 
     /// Whether the step keeps the margin from neighbour j: where both ends
@@ -277,11 +291,7 @@ impl<'a> Around<'a> {
         j: usize,
         known: [Option<f64>; 2],
     ) -> bool {
-        let clear = self.pair_clear_unmarked(from, to, k, j, known);
-        if !clear {
-            self.barred[j].set(true);
-        }
-        clear
+        self.marked(j, self.pair_clear_unmarked(from, to, k, j, known))
     }
 
     /// [`Around::pair_clear`] without marking neighbour j as barring.
@@ -302,12 +312,7 @@ impl<'a> Around<'a> {
         let v_me = if moving { self.v_i } else { 0.0 };
         let t0 = f64::from(k) * STEP_S;
         let t1 = t0 + STEP_S;
-        // Over the step each capsule point moves at most `moved` (mm) in
-        // all, so the clearance stays at least (c0 + c1 - moved) / 2.
-        let g = &plane.geometry;
-        let mine = g.arm_travel_mm((to.alpha - from.alpha).abs(), (to.beta - from.beta).abs());
-        let their_travel = self.travel[k as usize * self.nbrs.len() + j];
-        let need = 2.0 * w.margin_mm + mine + their_travel;
+        let (mine, their_travel, need) = self.motion(from, to, k, j);
         let (n0, n1) = (&self.at(k)[j], &self.at(k + 1)[j]);
         if c0.bound(n0) + c1.bound(n1) >= need {
             return true;
