@@ -76,51 +76,13 @@ pub struct Pose {
     pub segment: Segment,
 }
 
-/// The unit vector at `deg` (degrees) from the x axis.
 pub(crate) fn unit(deg: f64) -> DVec2 {
-    let bits = deg.to_bits();
-    UNITS.with(|units| {
-        let slot = &units[unit_slot(bits)];
-        let (seen, v) = slot.get();
-        // The slots start NaN: 0.0's bits are 0.
-        if seen == bits && !v.x.is_nan() {
-            return v;
-        }
-        let v = unit_of(deg);
-        slot.set((bits, v));
-        v
-    })
-}
-
-/// [`unit`] worked out.
-fn unit_of(deg: f64) -> DVec2 {
     // libm rather than the platform's: the same bits natively and in Wasm,
     // so that a seed gives the same plan everywhere. `sincos` shares one
     // argument reduction between the two, with the same kernels as `sin`
     // and `cos` alone (the same bits; the plan digest test holds).
     let (sin, cos) = libm::sincos(deg.to_radians());
     DVec2::new(cos, sin)
-}
-
-/// [`unit`] remembers the angles it worked out last, one per slot of a
-/// table indexed by a hash of the angle's bits: the planner asks for the
-/// same angles over and over (a robot standing in a wait, a lattice cell
-/// of a detour search, a neighbour's pose checked against each of its
-/// neighbours), and libm's `sincos` was a tenth of a plan's instructions
-/// (`hex:100` seed 0, cachegrind). A slot holds the exact bits it was
-/// asked for, so a hit gives what working it out again would. With 2^13
-/// slots (192 KiB a thread) 74 % of the calls hit there (`docs/algorithm.md`).
-const UNIT_SLOTS_LOG2: u32 = 13;
-
-/// The slot of angle bits `bits` (Fibonacci hashing: angles a step apart
-/// differ in their low mantissa bits, which the multiplication carries up).
-fn unit_slot(bits: u64) -> usize {
-    (bits.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - UNIT_SLOTS_LOG2)) as usize
-}
-
-std::thread_local! {
-    static UNITS: [std::cell::Cell<(u64, DVec2)>; 1 << UNIT_SLOTS_LOG2] =
-        const { [const { std::cell::Cell::new((0, DVec2::NAN)) }; 1 << UNIT_SLOTS_LOG2] };
 }
 
 fn perp(v: DVec2) -> DVec2 {
@@ -266,27 +228,6 @@ mod tests {
     use wasm_bindgen_test::wasm_bindgen_test as test;
 
     use super::*;
-
-    /// A remembered unit vector is the one worked out, bit for bit, also
-    /// for angles that share a slot and push each other out.
-    #[test]
-    fn remembered_units_are_the_ones_worked_out() {
-        let first = 12.5f64;
-        let rival = (1..1_000_000u64)
-            .map(|k| first + k as f64 * 1e-9)
-            .find(|d| unit_slot(d.to_bits()) == unit_slot(first.to_bits()))
-            .expect("an angle sharing the slot");
-        for deg in [
-            first, rival, first, first, rival, 0.0, -0.0, 0.0, 359.9, -720.25,
-        ] {
-            let (got, want) = (unit(deg), unit_of(deg));
-            assert_eq!(
-                got.to_array().map(f64::to_bits),
-                want.to_array().map(f64::to_bits)
-            );
-        }
-        assert!(unit(f64::NAN).is_nan());
-    }
 
     #[test]
     fn folded_fibre_sits_at_the_inner_radius() {

@@ -44,7 +44,7 @@ type Step = (u32, [u64; 4], u32, u32);
 /// The most (cell, neighbour) entries kept, and the most steps between
 /// cells, a guard on memory: past it they are all dropped, and the
 /// searches start keeping them again. About 80 bytes each with their
-/// steps, 10 MB at most (and 7 MB of steps). On `csa plan --layout
+/// steps, 10 MB at most (and 7.5 MB of steps). On `csa plan --layout
 /// hex:100 --seed 0 --revisions 0` the largest of its 8 leads kept 93,394
 /// (282,434 in all), on `hex:500` seeds 0 and 3 49,626 and 62,069.
 const MOST_KEPT: usize = 1 << 17;
