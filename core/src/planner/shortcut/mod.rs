@@ -343,12 +343,11 @@ impl Shortener<'_> {
 /// segment too short for its angle's rounding error: they go, and the
 /// chord to `t` averages the path's own speeds.
 fn up_to(path: &JointPath, t: f64) -> Vec<(f64, f64)> {
-    let mut points: Vec<(f64, f64)> = path
-        .points
-        .iter()
-        .copied()
-        .filter(|p| p.0 < t - TIME_EPS_S)
-        .collect();
+    // The times increase: the points kept are a prefix. Room for the
+    // point at `t` and the two a straight finish adds after it.
+    let kept = path.points.partition_point(|p| p.0 < t - TIME_EPS_S);
+    let mut points = Vec::with_capacity(kept + 3);
+    points.extend_from_slice(&path.points[..kept]);
     points.push((t, path.at(t)));
     points
 }

@@ -2,7 +2,8 @@
 //! step by step over the plan: their capsules at each step, how far they
 //! move within it, and discs holding them over blocks of steps.
 
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
+use std::rc::Rc;
 
 use glam::DVec2;
 
@@ -82,6 +83,21 @@ pub(super) struct Around<'a> {
     barred: Vec<Cell<bool>>,
     /// Per neighbour, its number in [`Others::waits`], where there is one.
     standings: Vec<u32>,
+    /// What [`Around::intervals`] works in, kept from cell to cell.
+    scratch: RefCell<Scratch>,
+}
+
+/// [`Around::intervals`]' working buffers: a search works out the
+/// intervals of thousands of cells, and allocating these for each was
+/// most of a plan's allocations (`valgrind --tool=dhat`, bench seed 3).
+#[derive(Default)]
+struct Scratch {
+    /// Per step, whether the wait is open yet.
+    open: Vec<bool>,
+    /// The steps one neighbour bars ([`Around::barred_waits`]).
+    barred: Vec<u32>,
+    /// The runs of open steps.
+    runs: Vec<(u32, u32)>,
 }
 
 /// Steps per block of [`Around::blocks`]: a block whose disc is far
@@ -183,6 +199,7 @@ impl<'a> Around<'a> {
                 .map(|&f| plane.fiducials[f].circle)
                 .collect(),
             v_i: g.arm_travel_mm(g.alpha_speed_dps, g.beta_speed_dps),
+            scratch: RefCell::default(),
         }
     }
 
@@ -385,8 +402,11 @@ impl<'a> Around<'a> {
         c: &Standing,
         from: u32,
         last: u32,
-    ) -> Vec<(u32, u32)> {
-        let mut ok: Vec<bool> = (0..last).map(|k| k >= from).collect();
+    ) -> Rc<[(u32, u32)]> {
+        let mut scratch = self.scratch.borrow_mut();
+        let Scratch { open, barred, runs } = &mut *scratch;
+        open.clear();
+        open.extend((0..last).map(|k| k >= from));
         for j in 0..self.nbrs.len() {
             if self.near_blocks(c, j, from, last).next().is_none() {
                 continue;
@@ -397,40 +417,44 @@ impl<'a> Around<'a> {
             let mut take = |steps: &[u32]| {
                 let mut bars = false;
                 for &k in steps {
-                    bars |= std::mem::replace(&mut ok[k as usize], false);
+                    bars |= std::mem::replace(&mut open[k as usize], false);
                 }
                 if bars {
                     self.barred[j].set(true);
                 }
             };
-            let work_out = || self.barred_waits(a, c, from, last, j);
+            let work_out = |into: &mut Vec<u32>| self.barred_waits(a, c, from, last, j, into);
             match self.w.waits {
                 Some(waits) => {
-                    waits.barred(self.i, a, (from, last), self.standings[j], work_out, take);
+                    let key = (self.i, a, (from, last), self.standings[j]);
+                    waits.barred(key, barred, work_out, take);
                 }
-                None => take(&work_out()),
+                None => {
+                    work_out(barred);
+                    take(barred);
+                }
             }
         }
         let fiducials_ok = self
             .fiducials
             .iter()
             .all(|f| c.capsule.clearance_to_circle(f) >= self.w.margin_mm);
-        let mut out = Vec::new();
+        runs.clear();
         let mut from = None;
         for k in 0..last {
-            match (from, fiducials_ok && ok[k as usize]) {
+            match (from, fiducials_ok && open[k as usize]) {
                 (None, true) => from = Some(k),
                 (Some(f), false) => {
-                    out.push((f, k));
+                    runs.push((f, k));
                     from = None;
                 }
                 _ => {}
             }
         }
         if let Some(f) = from {
-            out.push((f, last));
+            runs.push((f, last));
         }
-        out
+        Rc::from(&runs[..])
     }
 
     /// The first steps of the blocks from step `from` to before `last`
@@ -463,7 +487,8 @@ impl<'a> Around<'a> {
     }
 
     /// The steps from `from` to before `last` that a wait at `a` (capsule
-    /// `c`) cannot be held over for neighbour j alone, in order.
+    /// `c`) cannot be held over for neighbour j alone, in order, in
+    /// `barred` (emptied first).
     fn barred_waits(
         &self,
         a: JointAngles,
@@ -471,10 +496,11 @@ impl<'a> Around<'a> {
         from: u32,
         last: u32,
         j: usize,
-    ) -> Vec<u32> {
+        barred: &mut Vec<u32>,
+    ) {
         let keep = self.keep_waiting(j);
         let until = last.min(self.seen[j]);
-        let mut barred = Vec::new();
+        barred.clear();
         for first in self.near_blocks(c, j, from, last) {
             // A wait over step k keeps the margin where the capsule keeps
             // `keep` at both ends (each end's clearance worked out once,
@@ -502,7 +528,6 @@ impl<'a> Around<'a> {
                 end = next;
             }
         }
-        barred
     }
 }
 

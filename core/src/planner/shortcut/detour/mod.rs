@@ -206,8 +206,7 @@ pub(super) fn detour(
                     horizon.min(((due - go(c)) / STEP_S).ceil().max(0.0) as u32 + 1)
                 };
                 let standing = around.capsule(a);
-                let intervals = around.intervals(a, &standing, from, last);
-                (standing, intervals.into())
+                (standing, around.intervals(a, &standing, from, last))
             })
             .clone()
     };

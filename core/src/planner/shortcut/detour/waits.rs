@@ -101,14 +101,13 @@ impl Waits {
 
     /// The steps from `first` to before `last` that robot `i` waiting at
     /// `a` cannot wait over for the neighbour numbered `standing`, worked
-    /// out by `work_out` where not known yet, handed to `take`.
+    /// out by `work_out` into `buffer` where not known yet, handed to
+    /// `take`.
     pub(super) fn barred(
         &self,
-        i: usize,
-        a: JointAngles,
-        (first, last): (u32, u32),
-        standing: u32,
-        work_out: impl FnOnce() -> Vec<u32>,
+        (i, a, (first, last), standing): (usize, JointAngles, (u32, u32), u32),
+        buffer: &mut Vec<u32>,
+        work_out: impl FnOnce(&mut Vec<u32>),
         take: impl FnOnce(&[u32]),
     ) {
         let key = (
@@ -123,14 +122,14 @@ impl Waits {
             take(steps);
             return;
         }
-        let steps = work_out();
-        take(&steps);
+        work_out(buffer);
+        take(buffer);
         let mut barred = self.barred.borrow_mut();
         if barred.len() >= MOST_KEPT {
             *barred = FxHashMap::default();
             self.standings.borrow_mut().0.clear();
         }
-        barred.insert(key, steps.into_boxed_slice());
+        barred.insert(key, Box::from(&buffer[..]));
     }
 
     /// Whether robot `i` stepping from `a` to `b` over step `k` keeps the
