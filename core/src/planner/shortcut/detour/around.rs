@@ -247,12 +247,13 @@ impl<'a> Around<'a> {
             if self.quickly_clear(from, to, k, j) {
                 return true;
             }
-            let Some(waits) = self.w.waits else {
-                return self.pair_clear(from, to, k, j, [None; 2]);
+            let past_bound = || self.pair_clear_past_bound(from, to, k, j, [None; 2]);
+            let clear = match self.w.waits {
+                Some(waits) => {
+                    waits.step_clear(self.i, (from.0, to.0), k, self.standings[j], past_bound)
+                }
+                None => past_bound(),
             };
-            let clear = waits.step_clear(self.i, (from.0, to.0), k, self.standings[j], || {
-                self.pair_clear_unmarked(from, to, k, j, [None; 2])
-            });
             self.marked(j, clear)
         })
     }
@@ -298,8 +299,7 @@ impl<'a> Around<'a> {
     /// keep it plus the half-step of motion (the clearance can lose no more
     /// in between), from the ends alone, else by conservative advancement
     /// over the step. `known`: the clearances at the two ends (mm), where
-    /// the caller has them. A neighbour that bars a step is marked
-    /// ([`Around::barring`]).
+    /// the caller has them.
     fn pair_clear(
         &self,
         from: (JointAngles, &Standing),
@@ -308,11 +308,12 @@ impl<'a> Around<'a> {
         j: usize,
         known: [Option<f64>; 2],
     ) -> bool {
-        self.marked(j, self.pair_clear_unmarked(from, to, k, j, known))
+        self.quickly_clear(from, to, k, j) || self.pair_clear_past_bound(from, to, k, j, known)
     }
 
-    /// [`Around::pair_clear`] without marking neighbour j as barring.
-    fn pair_clear_unmarked(
+    /// [`Around::pair_clear`] where [`Around::quickly_clear`] does not
+    /// settle it.
+    fn pair_clear_past_bound(
         &self,
         (from, c0): (JointAngles, &Standing),
         (to, c1): (JointAngles, &Standing),
@@ -320,9 +321,6 @@ impl<'a> Around<'a> {
         j: usize,
         known: [Option<f64>; 2],
     ) -> bool {
-        if k >= self.seen[j] {
-            return true;
-        }
         let (w, plane, i) = (self.w, self.w.plane, self.i);
         let n = self.nbrs[j];
         let moving = from != to;
@@ -331,9 +329,6 @@ impl<'a> Around<'a> {
         let t1 = t0 + STEP_S;
         let (mine, their_travel, need) = self.motion(from, to, k, j);
         let (n0, n1) = (&self.at(k)[j], &self.at(k + 1)[j]);
-        if c0.bound(n0) + c1.bound(n1) >= need {
-            return true;
-        }
         let (e0, e1) = (
             known[0].unwrap_or_else(|| c0.capsule.clearance(&n0.capsule)),
             known[1].unwrap_or_else(|| c1.capsule.clearance(&n1.capsule)),
@@ -521,7 +516,7 @@ impl<'a> Around<'a> {
                     c.bounded(&self.at(k + 1)[j], keep)
                 };
                 if end.0.min(next.0) < keep
-                    && !self.pair_clear_unmarked((a, c), (a, c), k, j, [end.1, next.1])
+                    && !self.pair_clear((a, c), (a, c), k, j, [end.1, next.1])
                 {
                     barred.push(k);
                 }
