@@ -72,11 +72,17 @@ HEAD
         -e "s#](\([a-z-]*\.svg\))#](results/$suite/\1)#g" "$out/$suite/README.md"
   done
   if [ -f "$out/bench.txt" ]; then
+    # bench.md: the run the table shows, then after a marker line the
+    # earlier runs, printed after the table.
     printf '\n## Speed and memory (`csa bench`)\n\n'
-    cat "$out/bench.md" 2>/dev/null || true
+    sed '/^<!-- earlier runs -->$/,$d' "$out/bench.md" 2>/dev/null || true
     printf '\n```\n'
     cat "$out/bench.txt"
     printf '```\n'
+    if grep -q '^<!-- earlier runs -->$' "$out/bench.md" 2>/dev/null; then
+      printf '\n### Earlier runs\n'
+      sed '1,/^<!-- earlier runs -->$/d' "$out/bench.md"
+    fi
   fi
 } > docs/results.md.tmp
 mv docs/results.md.tmp docs/results.md
