@@ -57,8 +57,17 @@ const DETOUR_FROM: f64 = 0.8;
 /// (`docs/algorithm.md`).
 const CLEAR_FOR: f64 = 0.95;
 
-/// Leads ([`lead`]) taken at most, each followed by passes until quiet.
+/// Leads ([`lead`]) taken at most, each followed by passes until quiet:
+/// this many, or one per [`ROBOTS_PER_LEAD`] working robots where that is
+/// more.
 const LEADS: usize = 8;
+
+/// On a large plane more robots arrive last within a second of each
+/// other, and a lead brings one of them in: on `hex:3000` seed 0 all 8
+/// leads were taken, the plan 37.0 s -> 34.5 s half a second at a time,
+/// and with 30 it took 15 and ended at 33.5 s (`docs/algorithm.md`). Up
+/// to 899 robots the cap stays 8, and so do their plans.
+const ROBOTS_PER_LEAD: usize = 100;
 
 /// A finish is taken only if it saves at least this much time (s).
 const MIN_GAIN_S: f64 = 0.01;
@@ -122,6 +131,8 @@ pub(super) fn shorten(
     let mut widened = false;
     let mut passes = 0;
     let mut leads = 0;
+    let working = plane.robots.iter().filter(|r| r.enabled).count();
+    let most_leads = LEADS.max(working / ROBOTS_PER_LEAD);
     'lead: loop {
         loop {
             let mut order: Vec<usize> = (0..plane.len())
@@ -228,7 +239,7 @@ pub(super) fn shorten(
         }
         // Quiet: the latest robot may lead ([`lead`]), and the passes run
         // again over what it changed.
-        if leads == LEADS {
+        if leads == most_leads {
             break 'lead;
         }
         let Some(changed) = s.take_lead(paths, outcomes, targets) else {
