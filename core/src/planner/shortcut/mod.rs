@@ -131,8 +131,7 @@ pub(super) fn shorten(
     let mut widened = false;
     let mut passes = 0;
     let mut leads = 0;
-    let working = plane.robots.iter().filter(|r| r.enabled).count();
-    let most_leads = LEADS.max(working / ROBOTS_PER_LEAD);
+    let most_leads = most_leads(plane.robots.iter().filter(|r| r.enabled).count());
     'lead: loop {
         loop {
             let mut order: Vec<usize> = (0..plane.len())
@@ -253,6 +252,12 @@ pub(super) fn shorten(
         passes = 0;
     }
     taken
+}
+
+/// The most leads a plane of `working` robots may take ([`LEADS`],
+/// [`ROBOTS_PER_LEAD`]).
+fn most_leads(working: usize) -> usize {
+    LEADS.max(working / ROBOTS_PER_LEAD)
 }
 
 /// Robots and the versions of their paths (each counts the changes
@@ -472,6 +477,14 @@ mod tests {
         let report = verify(plane, &start, &trajectory, &VerifyOptions::default());
         assert!(report.ok, "{:?}", report.violations);
         report.min_clearance_mm
+    }
+
+    #[test]
+    fn a_large_plane_may_take_a_lead_per_hundred_robots() {
+        assert_eq!(most_leads(19), LEADS);
+        assert_eq!(most_leads(899), LEADS);
+        assert_eq!(most_leads(1000), 10);
+        assert_eq!(most_leads(5000), 50);
     }
 
     #[test]
