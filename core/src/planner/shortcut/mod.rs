@@ -131,7 +131,7 @@ pub(super) fn shorten(
     let mut widened = false;
     let mut passes = 0;
     let mut leads = 0;
-    let most_leads = most_leads(plane.robots.iter().filter(|r| r.enabled).count());
+    let lead_cap = most_leads(plane.robots.iter().filter(|r| r.enabled).count());
     'lead: loop {
         loop {
             let mut order: Vec<usize> = (0..plane.len())
@@ -238,7 +238,7 @@ pub(super) fn shorten(
         }
         // Quiet: the latest robot may lead ([`lead`]), and the passes run
         // again over what it changed.
-        if leads == most_leads {
+        if leads == lead_cap {
             break 'lead;
         }
         let Some(changed) = s.take_lead(paths, outcomes, targets) else {
