@@ -38,7 +38,7 @@ use crate::trajectory::RobotTrajectory;
 
 use super::super::RobotOutcome;
 use super::super::sampling::Mover;
-use super::{MIN_GAIN_S, Shortener, detour, speed_of};
+use super::{DETOUR_FROM, MIN_GAIN_S, Shortener, detour, speed_of};
 
 /// How many times over a robot making room may lead in turn
 /// ([`Replan::make_room`]). Twice over rather than once (measured with
@@ -76,6 +76,17 @@ const STAGED_S: [f64; 4] = [1.0, 2.0, 3.0, 4.0];
 /// scenarios, for 181.6 s of planning on those against 109.9 s; with 0
 /// alone 1.3007 and 1.1247 (`docs/algorithm.md`).
 const STAGED_SEEN_S: [f64; 3] = [0.0, 12.0, 24.0];
+
+/// Where no lead is found, the latest robot and a late neighbour in its
+/// way (arriving after [`DETOUR_FROM`] of its time) may **pass each
+/// other** ([`detour::pair_detour`]), on planes of this many working
+/// robots or more. On large planes the latest arrivals come in such
+/// pairs, each one's fastest path blind to the other shutting the other
+/// out: `hex:5000` seed 0 took 47.5 s without and 43.25 s with it
+/// (`docs/algorithm.md`). On the bench it brought 4 of the first 40
+/// scenarios in sooner, none later, but its searches that fail tripled
+/// their planning (11.8 s -> 37.2 s); smaller planes keep their plans.
+const PAIRS_FROM: usize = 900;
 
 /// A lead's changes: each robot's new path and arrival (s).
 type Changes = Vec<(usize, RobotTrajectory, f64)>;
@@ -158,6 +169,16 @@ impl Shortener<'_> {
             .or_else(|| {
                 let (blind, _) = start.blind(l, &touched, f64::INFINITY)?;
                 start.staged_leads(l, &touched, &blind, &stops)
+            })
+            .or_else(|| {
+                let working = self.plane.robots.iter().filter(|r| r.enabled).count();
+                touched
+                    .iter()
+                    .filter(|&&m| {
+                        working >= PAIRS_FROM
+                            && outcomes[m].arrival_s >= DETOUR_FROM * outcomes[l].arrival_s
+                    })
+                    .find_map(|&m| start.fork().pair(l, m))
             })
             .ok_or(touched)
     }
@@ -482,6 +503,29 @@ impl<'s, 'p> Replan<'s, 'p> {
             let path = &self.paths[k];
             mine.clearance(&plane.capsule(k, path.at(path.end_s()))) < self.s.margin_mm
         })
+    }
+
+    /// Robots `l` and `m` pass each other ([`detour::pair_detour`]),
+    /// every other robot on its path.
+    fn pair(mut self, l: usize, m: usize) -> Option<Changes> {
+        let others = detour::Others {
+            plane: self.s.plane,
+            paths: &self.paths,
+            speed: &self.s.speed,
+            margin_mm: self.s.margin_mm,
+            ghosts: &[l, m],
+            ghosts_seen_s: 0.0,
+            waits: None,
+        };
+        let (path_l, path_m) = detour::pair_detour(
+            &others,
+            (l, m),
+            (self.targets[l], self.targets[m]),
+            self.due,
+        )?;
+        self.set(l, path_l);
+        self.set(m, path_m);
+        self.changes()
     }
 
     /// This trial's changes, if each changed robot arrives before the due

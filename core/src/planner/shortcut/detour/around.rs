@@ -35,6 +35,11 @@ impl Standing {
         }
     }
 
+    /// The clearance to `other` (mm).
+    pub(super) fn clearance(&self, other: &Standing) -> f64 {
+        self.capsule.clearance(&other.capsule)
+    }
+
     /// A lower bound of the clearance to `other` (mm), from the midpoints.
     fn bound(&self, other: &Standing) -> f64 {
         self.mid.distance(other.mid) - self.reach - other.reach

@@ -28,6 +28,7 @@
 //! its Wasm build.
 
 mod around;
+mod pair;
 mod waits;
 
 use std::cmp::Reverse;
@@ -42,6 +43,7 @@ use crate::trajectory::{JointPath, RobotTrajectory};
 
 use super::up_to;
 use around::{Around, Standing};
+pub(super) use pair::pair_detour;
 pub(super) use waits::Waits;
 
 /// The lattice's time step (s): 6 degrees a step at 12 deg/s. Measured on

@@ -1,0 +1,684 @@
+//! Beyond the paper: **two robots passing each other**. On large planes
+//! the latest arrivals come in pairs of neighbours of which either one's
+//! fastest path, blind to the other, shuts the other out
+//! (`docs/algorithm.md`, "What holds the latest robots"): no order of
+//! best responses lets both in soon. This searches both robots' moves at
+//! once, every other robot on its path: the lattice and the safe
+//! intervals of [`super::detour`], a state being a cell of each robot and
+//! one of the runs of steps in which both may stand there (the runs of
+//! each, where the two standing capsules keep the margin from each
+//! other), so that waiting stays implicit as in the single search. A move
+//! takes each robot to one of the eight cells around or keeps it where
+//! it is (80 joint moves).
+
+use std::rc::Rc;
+
+use rustc_hash::{FxHashMap, FxHashSet};
+
+use crate::planner::sampling::proven_clear;
+use crate::robot::JointAngles;
+use crate::trajectory::{JointPath, RobotTrajectory};
+
+use super::super::up_to;
+use super::around::{Around, Standing};
+use super::{Open, Others, STEP_S, simplified};
+use std::collections::BinaryHeap;
+
+/// The most states a pair search expands before it gives up: a pair's
+/// states are cells of both robots, and where the two cannot pass the
+/// search fills every pair of poses they can reach in time.
+const MAX_PAIR_EXPANSIONS: usize = 60_000;
+
+/// How many times a move's check between the two robots halves the step
+/// to prove it clear; a move it does not prove is not taken.
+const PAIR_PROOF_DEPTH: u32 = 6;
+
+/// The weight of the time both robots still need at full speed against
+/// the time spent, in the order states are expanded: any pair of paths in
+/// by the due time will do, and ordered by the estimate alone the search
+/// fills every pair of poses that arrives as early (the plateau before
+/// the targets are free).
+const GREED: f64 = 2.0;
+
+/// A robot's cell (steps from its target in alpha and beta).
+type Cell = (i32, i32);
+
+/// Runs of steps (first and last step of each) a robot, or both, may
+/// stand in a cell, shared as [`super::Cell`]'s are.
+type Runs = Rc<[(u32, u32)]>;
+
+/// A state: both robots' cells, one of the pair's safe intervals there,
+/// the earliest step both are there in it, where it came from, and (for
+/// a state entered unchecked) the last step its move may be taken at.
+#[derive(Clone, Copy)]
+struct State {
+    cells: (Cell, Cell),
+    interval: usize,
+    k: u32,
+    parent: Option<u32>,
+    /// For a first state: the step both robots left their own paths at.
+    left: u32,
+    checked_to: Option<u32>,
+}
+
+/// One of the two robots: its surroundings (the other not seen), target,
+/// own path and the lattice's cells worked out so far.
+struct One<'a> {
+    around: Around<'a>,
+    target: JointAngles,
+    own: &'a RobotTrajectory,
+    cells: FxHashMap<Cell, (Standing, Runs)>,
+    /// The first step from which its target cell is free for good.
+    free_from: u32,
+    /// Steps to its target on the lattice with everyone standing where
+    /// they end ([`ToGo`]).
+    to_go: ToGo,
+}
+
+impl<'a> One<'a> {
+    fn angles(&self, c: Cell, (da, db): (f64, f64)) -> JointAngles {
+        JointAngles::new(
+            self.target.alpha + f64::from(c.0) * da,
+            self.target.beta + f64::from(c.1) * db,
+        )
+    }
+}
+
+/// Robots `l` and `m` to their targets at once, every other robot on its
+/// path (`w`, whose ghosts must be the two), both arriving before `due`
+/// (s): their new paths, each its old one up to a step both leave theirs
+/// at. `None` where the search finds none or gives up.
+pub(in crate::planner::shortcut) fn pair_detour(
+    w: &Others,
+    (l, m): (usize, usize),
+    (target_l, target_m): (JointAngles, JointAngles),
+    due: f64,
+) -> Option<(RobotTrajectory, RobotTrajectory)> {
+    let plane = w.plane;
+    let g = &plane.geometry;
+    let (va, vb) = (g.alpha_speed_dps, g.beta_speed_dps);
+    let d = (va * STEP_S, vb * STEP_S);
+    let horizon = (due / STEP_S).ceil() as u32 + 1;
+    let go = |c: Cell| (f64::from(c.0.abs()) * d.0 / va).max(f64::from(c.1.abs()) * d.1 / vb);
+    let in_range =
+        |a: JointAngles| g.alpha_range.contains(a.alpha) && g.beta_range.contains(a.beta);
+    let mut robots = [
+        ((l, target_l), (m, target_m)),
+        ((m, target_m), (l, target_l)),
+    ]
+    .map(|((i, target), partner)| One {
+        around: Around::new(w, i, horizon),
+        target,
+        own: &w.paths[i],
+        cells: FxHashMap::default(),
+        free_from: 0,
+        to_go: ToGo::new(w, i, target, partner, d),
+    });
+    // A robot's capsule at a cell and the runs of steps it may stand there
+    // (the last step of a run that lasts for good as `u32::MAX`).
+    let cell_of = |one: &mut One, c: Cell| -> (Standing, Runs) {
+        let a = one.angles(c, d);
+        let start = one.own.at(0.0);
+        let steps = one.around.steps;
+        let around = &one.around;
+        one.cells
+            .entry(c)
+            .or_insert_with(|| {
+                let from = (g.move_time_s(start, a) / STEP_S - 1e-9).floor().max(0.0) as u32;
+                let last = if c == (0, 0) {
+                    steps
+                } else {
+                    horizon.min(((due - go(c)) / STEP_S).ceil().max(0.0) as u32 + 1)
+                };
+                let standing = around.capsule(a);
+                let runs: Runs = around
+                    .intervals(a, &standing, from, last)
+                    .iter()
+                    .map(|&(f, e)| (f, if e == steps { u32::MAX } else { e }))
+                    .collect();
+                (standing, runs)
+            })
+            .clone()
+    };
+    for one in &mut robots {
+        one.free_from = match cell_of(one, (0, 0)).1.last() {
+            Some(&(f, u32::MAX)) => f,
+            _ => return None,
+        };
+    }
+    let free_from = robots[0].free_from.max(robots[1].free_from);
+    if f64::from(free_from) * STEP_S >= due {
+        return None;
+    }
+    let margin = w.margin_mm;
+    let mut pairs: FxHashMap<(Cell, Cell), Runs> = FxHashMap::default();
+    let mut pair_of = |robots: &mut [One; 2], cells: (Cell, Cell)| -> Runs {
+        if let Some(runs) = pairs.get(&cells) {
+            return runs.clone();
+        }
+        let (cl, rl) = cell_of(&mut robots[0], cells.0);
+        let (cm, rm) = cell_of(&mut robots[1], cells.1);
+        let runs: Runs = if cl.clearance(&cm) < margin {
+            Rc::from([])
+        } else {
+            intersect(&rl, &rm).into()
+        };
+        pairs.insert(cells, runs.clone());
+        runs
+    };
+    let estimate = |k: u32, cells: (Cell, Cell)| {
+        let t = f64::from(k) * STEP_S;
+        let f = (t + go(cells.0).max(go(cells.1))).max(f64::from(free_from) * STEP_S);
+        (f, t + go(cells.0) + go(cells.1))
+    };
+    let mut frontier = Frontier::default();
+    let to_go = [robots[0].to_go.clone(), robots[1].to_go.clone()];
+    let push = |frontier: &mut Frontier, s: State| {
+        let (f, _) = estimate(s.k, s.cells);
+        if f < due {
+            let t = f64::from(s.k) * STEP_S;
+            let greedy = t + GREED * (to_go[0].at(s.cells.0) + to_go[1].at(s.cells.1));
+            frontier.push(s, greedy, f);
+        }
+    };
+    // Whether both robots' moves over step k, from `from` to `to`, keep
+    // the margin from everyone else and from each other.
+    let move_clear = |robots: &mut [One; 2], from: (Cell, Cell), to: (Cell, Cell), k: u32| {
+        let ends = [(from.0, to.0), (from.1, to.1)];
+        let mut poses = [(JointAngles::FOLDED, JointAngles::FOLDED); 2];
+        let mut caps = Vec::with_capacity(4);
+        for (r, (a, b)) in ends.into_iter().enumerate() {
+            let (ca, _) = cell_of(&mut robots[r], a);
+            let (cb, _) = cell_of(&mut robots[r], b);
+            let (pa, pb) = (robots[r].angles(a, d), robots[r].angles(b, d));
+            if !robots[r].around.step_clear_with((pa, &ca), (pb, &cb), k) {
+                return false;
+            }
+            poses[r] = (pa, pb);
+            caps.push((ca, cb));
+        }
+        between_clear(plane, (l, m), poses, (caps[0], caps[1]), k, margin)
+    };
+    // Both on their own paths up to step k, then each into the cell
+    // nearest it.
+    let own_end = robots[0].own.end_s().min(robots[1].own.end_s()).min(due);
+    for k in 0..((own_end / STEP_S) as u32) {
+        let t = f64::from(k) * STEP_S;
+        let mut cells = [(0, 0); 2];
+        let mut ok = true;
+        for (r, one) in robots.iter().enumerate() {
+            let from = one.own.at(t);
+            cells[r] = (
+                ((from.alpha - one.target.alpha) / d.0).round() as i32,
+                ((from.beta - one.target.beta) / d.1).round() as i32,
+            );
+            ok &= in_range(one.angles(cells[r], d));
+        }
+        let cells = (cells[0], cells[1]);
+        if !ok || estimate(k + 1, cells).0 >= due {
+            continue;
+        }
+        let runs = pair_of(&mut robots, cells);
+        let Some(interval) = runs.iter().position(|&(f, e)| f <= k + 1 && k < e) else {
+            continue;
+        };
+        let froms = [robots[0].own.at(t), robots[1].own.at(t)];
+        let mut caps = Vec::with_capacity(2);
+        let mut poses = Vec::with_capacity(2);
+        for (r, c) in [cells.0, cells.1].into_iter().enumerate() {
+            let (to_c, _) = cell_of(&mut robots[r], c);
+            let to = robots[r].angles(c, d);
+            let from_c = robots[r].around.capsule(froms[r]);
+            if !robots[r]
+                .around
+                .step_clear_with((froms[r], &from_c), (to, &to_c), k)
+            {
+                break;
+            }
+            caps.push((from_c, to_c));
+            poses.push((froms[r], to));
+        }
+        let entered = caps.len() == 2
+            && between_clear(
+                plane,
+                (l, m),
+                [poses[0], poses[1]],
+                (caps[0], caps[1]),
+                k,
+                margin,
+            );
+        if entered {
+            let s = State {
+                cells,
+                interval,
+                k: k + 1,
+                parent: None,
+                left: k,
+                checked_to: None,
+            };
+            push(&mut frontier, s);
+        }
+    }
+    let mut expanded = 0;
+    while let Some((index, s)) = frontier.pop() {
+        if let (Some(last), Some(p)) = (s.checked_to, s.parent) {
+            let from = frontier.states[p as usize].cells;
+            if let Some(k) = (s.k..=last).find(|&k| move_clear(&mut robots, from, s.cells, k - 1)) {
+                let checked = State {
+                    k,
+                    checked_to: None,
+                    ..s
+                };
+                push(&mut frontier, checked);
+            }
+            continue;
+        }
+        let runs = pair_of(&mut robots, s.cells);
+        if s.cells == ((0, 0), (0, 0)) && runs[s.interval].1 == u32::MAX {
+            return Some(paths_to(&robots, &frontier.states, index, d));
+        }
+        expanded += 1;
+        if expanded > MAX_PAIR_EXPANSIONS {
+            return None;
+        }
+        let until = runs[s.interval].1;
+        for ml in MOVES {
+            for mm in MOVES {
+                if ml == (0, 0) && mm == (0, 0) {
+                    continue;
+                }
+                let cells = (
+                    (s.cells.0.0 + ml.0, s.cells.0.1 + ml.1),
+                    (s.cells.1.0 + mm.0, s.cells.1.1 + mm.1),
+                );
+                if !in_range(robots[0].angles(cells.0, d))
+                    || !in_range(robots[1].angles(cells.1, d))
+                    || estimate(s.k + 1, cells).0 >= due
+                {
+                    continue;
+                }
+                for (interval, &(first, last)) in pair_of(&mut robots, cells).iter().enumerate() {
+                    let k0 = (s.k + 1).max(first);
+                    let k1 = last.min(until.saturating_add(1)).min(horizon);
+                    if k0 <= k1 {
+                        let unchecked = State {
+                            cells,
+                            interval,
+                            k: k0,
+                            parent: Some(index),
+                            left: s.left,
+                            checked_to: Some(k1),
+                        };
+                        push(&mut frontier, unchecked);
+                    }
+                }
+            }
+        }
+    }
+    None
+}
+
+/// A robot's time to its target (s) from each lattice cell with every
+/// neighbour standing for good where its path ends (the partner at its
+/// target): steps of the lattice through the cells that keep the margin
+/// then, counted back from the target. Not a bound (a cell barred at the
+/// end may be open before), but it sees the way round that the time at
+/// full speed does not: it orders the search, and the bound prunes it.
+#[derive(Clone)]
+struct ToGo {
+    lo: Cell,
+    width: i32,
+    height: i32,
+    steps: Vec<u32>,
+    /// The time at full speed, for the cells the count does not reach.
+    go: (f64, f64),
+}
+
+/// What a cell not reached from the target by [`ToGo`] costs beyond its
+/// time at full speed (s).
+const UNREACHED_S: f64 = 10.0;
+
+impl ToGo {
+    fn new(
+        w: &Others,
+        i: usize,
+        target: JointAngles,
+        (partner, partner_end): (usize, JointAngles),
+        d: (f64, f64),
+    ) -> Self {
+        let plane = w.plane;
+        let g = &plane.geometry;
+        let lo = (
+            ((g.alpha_range.min_deg - target.alpha) / d.0).ceil() as i32,
+            ((g.beta_range.min_deg - target.beta) / d.1).ceil() as i32,
+        );
+        let hi = (
+            ((g.alpha_range.max_deg - target.alpha) / d.0).floor() as i32,
+            ((g.beta_range.max_deg - target.beta) / d.1).floor() as i32,
+        );
+        let (width, height) = (hi.0 - lo.0 + 1, hi.1 - lo.1 + 1);
+        let standing: Vec<_> = plane
+            .neighbours(i)
+            .iter()
+            .map(|&n| {
+                let end = if n == partner {
+                    partner_end
+                } else {
+                    w.paths[n].at(f64::INFINITY)
+                };
+                plane.capsule(n, end)
+            })
+            .collect();
+        let fiducials: Vec<_> = plane
+            .fiducials_near(i)
+            .iter()
+            .map(|&f| plane.fiducials[f].circle)
+            .collect();
+        let free = |c: Cell| {
+            let a = JointAngles::new(
+                target.alpha + f64::from(c.0) * d.0,
+                target.beta + f64::from(c.1) * d.1,
+            );
+            let me = plane.capsule(i, a);
+            standing.iter().all(|o| me.clearance(o) >= w.margin_mm)
+                && fiducials
+                    .iter()
+                    .all(|f| me.clearance_to_circle(f) >= w.margin_mm)
+        };
+        let index = |c: Cell| ((c.1 - lo.1) * width + (c.0 - lo.0)) as usize;
+        let mut steps = vec![u32::MAX; (width * height).max(0) as usize];
+        let mut queue = std::collections::VecDeque::new();
+        if lo.0 <= 0 && 0 <= hi.0 && lo.1 <= 0 && 0 <= hi.1 {
+            steps[index((0, 0))] = 0;
+            queue.push_back((0, 0));
+        }
+        while let Some(c) = queue.pop_front() {
+            let n = steps[index(c)] + 1;
+            for (sa, sb) in MOVES.into_iter().skip(1) {
+                let next = (c.0 + sa, c.1 + sb);
+                if next.0 < lo.0 || next.0 > hi.0 || next.1 < lo.1 || next.1 > hi.1 {
+                    continue;
+                }
+                let k = index(next);
+                if steps[k] == u32::MAX && free(next) {
+                    steps[k] = n;
+                    queue.push_back(next);
+                }
+            }
+        }
+        Self {
+            lo,
+            width,
+            height,
+            steps,
+            go: (d.0 / g.alpha_speed_dps, d.1 / g.beta_speed_dps),
+        }
+    }
+
+    /// The time to go from cell `c` (s).
+    fn at(&self, c: Cell) -> f64 {
+        let (x, y) = (c.0 - self.lo.0, c.1 - self.lo.1);
+        let full = (f64::from(c.0.abs()) * self.go.0).max(f64::from(c.1.abs()) * self.go.1);
+        if x < 0 || y < 0 || x >= self.width || y >= self.height {
+            return full + UNREACHED_S;
+        }
+        match self.steps[(y * self.width + x) as usize] {
+            u32::MAX => full + UNREACHED_S,
+            n => f64::from(n) * STEP_S,
+        }
+    }
+}
+
+/// The search's states and open list, as [`super::detour`]'s: each pair
+/// of cells and interval kept with its earliest step, expanded once.
+#[derive(Default)]
+struct Frontier {
+    states: Vec<State>,
+    open: BinaryHeap<Open>,
+    best: FxHashMap<((Cell, Cell), usize), u32>,
+    closed: FxHashSet<((Cell, Cell), usize)>,
+}
+
+impl Frontier {
+    fn push(&mut self, s: State, f: f64, raw: f64) {
+        let key = (s.cells, s.interval);
+        if self.best.get(&key).is_none_or(|&seen| s.k < seen) {
+            if s.checked_to.is_none() {
+                self.best.insert(key, s.k);
+            }
+            self.open
+                .push(Open::new(f, raw, s.k, self.states.len() as u32));
+            self.states.push(s);
+        }
+    }
+
+    fn pop(&mut self) -> Option<(u32, State)> {
+        while let Some(open) = self.open.pop() {
+            let index = open.state();
+            let s = self.states[index as usize];
+            let key = (s.cells, s.interval);
+            let best = self.best.get(&key).copied().unwrap_or(u32::MAX);
+            let live = match s.checked_to {
+                None => best >= s.k && self.closed.insert(key),
+                Some(_) => best > s.k && !self.closed.contains(&key),
+            };
+            if live {
+                return Some((index, s));
+            }
+        }
+        None
+    }
+}
+
+/// A robot's moves: to one of the eight cells around, or staying.
+const MOVES: [(i32, i32); 9] = [
+    (0, 0),
+    (1, 0),
+    (-1, 0),
+    (0, 1),
+    (0, -1),
+    (1, 1),
+    (1, -1),
+    (-1, 1),
+    (-1, -1),
+];
+
+/// The steps in both lists of runs (each run first to last step).
+fn intersect(a: &[(u32, u32)], b: &[(u32, u32)]) -> Vec<(u32, u32)> {
+    let mut out = Vec::new();
+    for &(fa, la) in a {
+        for &(fb, lb) in b {
+            let (f, e) = (fa.max(fb), la.min(lb));
+            if f <= e {
+                out.push((f, e));
+            }
+        }
+    }
+    out.sort_unstable();
+    out
+}
+
+/// Whether robots `l` and `m`, each turning at a steady rate from the
+/// first to the second of its `poses` over step k, keep `margin` (mm)
+/// from each other; `caps`: their capsules at the two ends.
+fn between_clear(
+    plane: &crate::focal_plane::FocalPlane,
+    (l, m): (usize, usize),
+    poses: [(JointAngles, JointAngles); 2],
+    caps: ((Standing, Standing), (Standing, Standing)),
+    k: u32,
+    margin: f64,
+) -> bool {
+    let g = &plane.geometry;
+    let travel = |(a, b): (JointAngles, JointAngles)| {
+        g.arm_travel_mm((b.alpha - a.alpha).abs(), (b.beta - a.beta).abs())
+    };
+    let moved_all = travel(poses[0]) + travel(poses[1]);
+    let e0 = caps.0.0.clearance(&caps.1.0);
+    let e1 = caps.0.1.clearance(&caps.1.1);
+    let t0 = f64::from(k) * STEP_S;
+    let at = |(a, b): (JointAngles, JointAngles), t: f64| {
+        let s = ((t - t0) / STEP_S).clamp(0.0, 1.0);
+        JointAngles::new(
+            a.alpha + (b.alpha - a.alpha) * s,
+            a.beta + (b.beta - a.beta) * s,
+        )
+    };
+    let clearance = |t: f64| {
+        plane
+            .capsule(l, at(poses[0], t))
+            .clearance(&plane.capsule(m, at(poses[1], t)))
+    };
+    let moved = |a: f64, b: f64| moved_all * (b - a) / STEP_S;
+    proven_clear(
+        (t0, e0),
+        (t0 + STEP_S, e1),
+        PAIR_PROOF_DEPTH,
+        margin,
+        &moved,
+        &clearance,
+    )
+}
+
+/// Both robots' paths through the states ending at `last`, waits
+/// included, after their own paths up to the step they left them at.
+fn paths_to(
+    robots: &[One; 2],
+    states: &[State],
+    last: u32,
+    d: (f64, f64),
+) -> (RobotTrajectory, RobotTrajectory) {
+    let mut chain = vec![states[last as usize]];
+    while let Some(p) = chain[chain.len() - 1].parent {
+        chain.push(states[p as usize]);
+    }
+    chain.reverse();
+    let leave = f64::from(chain[0].left) * STEP_S;
+    let path = |r: usize| {
+        let one = &robots[r];
+        let cell = |s: &State| if r == 0 { s.cells.0 } else { s.cells.1 };
+        let mut corners = Vec::new();
+        for (n, c) in chain.iter().enumerate() {
+            if let Some(prev) = n.checked_sub(1).map(|p| chain[p])
+                && c.k > prev.k + 1
+            {
+                corners.push((f64::from(c.k - 1) * STEP_S, one.angles(cell(&prev), d)));
+            }
+            corners.push((f64::from(c.k) * STEP_S, one.angles(cell(c), d)));
+        }
+        // A robot that is in by the end stands there: its path ends when
+        // it last moved.
+        while corners.len() >= 2 && corners[corners.len() - 2].1 == corners[corners.len() - 1].1 {
+            corners.pop();
+        }
+        let joint = |old: &JointPath, of: fn(JointAngles) -> f64| {
+            let mut points = up_to(old, leave);
+            points.extend(corners.iter().map(|&(t, a)| (t, of(a))));
+            JointPath {
+                points: simplified(points),
+            }
+        };
+        RobotTrajectory {
+            robot: one.own.robot,
+            alpha: joint(&one.own.alpha, |a| a.alpha),
+            beta: joint(&one.own.beta, |a| a.beta),
+        }
+    };
+    (path(0), path(1))
+}
+
+#[cfg(test)]
+mod tests {
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    use super::*;
+    use crate::focal_plane::{Configuration, FocalPlane};
+    use crate::layout::Layout;
+    use crate::robot::RobotGeometry;
+    use crate::trajectory::Trajectory;
+    use crate::verify::{VerifyOptions, verify};
+
+    /// Robot `i` waits folded until `wait_s` (s), then goes straight to
+    /// `target` at full speed.
+    fn waiting(plane: &FocalPlane, i: usize, target: JointAngles, wait_s: f64) -> RobotTrajectory {
+        let go = plane.geometry.move_time_s(JointAngles::FOLDED, target);
+        let joint = |from: f64, to: f64| JointPath {
+            points: vec![(0.0, from), (wait_s, from), (wait_s + go, to)],
+        };
+        RobotTrajectory {
+            robot: plane.robots[i].id,
+            alpha: joint(JointAngles::FOLDED.alpha, target.alpha),
+            beta: joint(JointAngles::FOLDED.beta, target.beta),
+        }
+    }
+
+    /// Two folded robots a pitch apart that wait 30 s before deploying,
+    /// one towards the other: searched together they set off at once,
+    /// each in about its time alone, and the plan verifies.
+    #[test]
+    fn two_robots_set_off_together() {
+        let plane = FocalPlane::new(&Layout::hex(2, 22.4), RobotGeometry::paper_bench());
+        let g = &plane.geometry;
+        let d = plane.robots[1].base - plane.robots[0].base;
+        let towards = d.y.atan2(d.x).to_degrees().rem_euclid(360.0);
+        let targets = [
+            JointAngles::new(towards, 320.0),
+            JointAngles::new(towards, 90.0),
+        ];
+        let paths: Vec<RobotTrajectory> = (0..2)
+            .map(|i| waiting(&plane, i, targets[i], 30.0))
+            .collect();
+        let speed: Vec<f64> = paths
+            .iter()
+            .map(|p| g.arm_travel_mm(p.alpha.max_speed_dps(), p.beta.max_speed_dps()))
+            .collect();
+        let others = Others {
+            plane: &plane,
+            paths: &paths,
+            speed: &speed,
+            margin_mm: 0.1,
+            ghosts: &[0, 1],
+            ghosts_seen_s: 0.0,
+            waits: None,
+        };
+        let due = paths[0].end_s().min(paths[1].end_s());
+        let (p0, p1) = pair_detour(&others, (0, 1), (targets[0], targets[1]), due).expect("a pair");
+        for (i, p) in [&p0, &p1].into_iter().enumerate() {
+            let alone = g.move_time_s(JointAngles::FOLDED, targets[i]);
+            assert!(
+                p.end_s() < alone + 3.0,
+                "robot {i}: {} s, {alone} s alone",
+                p.end_s()
+            );
+            assert_eq!(p.at(f64::INFINITY), targets[i]);
+            assert!(p.alpha.max_speed_dps() <= g.alpha_speed_dps * (1.0 + 1e-9));
+            assert!(p.beta.max_speed_dps() <= g.beta_speed_dps * (1.0 + 1e-9));
+        }
+        let start = Configuration {
+            angles: vec![JointAngles::FOLDED; 2],
+        };
+        let report = verify(
+            &plane,
+            &start,
+            &Trajectory {
+                robots: vec![p0, p1],
+            },
+            &VerifyOptions::default(),
+        );
+        assert!(report.ok, "{:?}", report.violations);
+    }
+
+    #[test]
+    fn runs_intersect_step_by_step() {
+        assert_eq!(
+            intersect(&[(0, 4), (8, u32::MAX)], &[(2, 10)]),
+            [(2, 4), (8, 10)]
+        );
+        assert!(intersect(&[(0, 1)], &[(2, 3)]).is_empty());
+        assert_eq!(
+            intersect(&[(5, u32::MAX)], &[(3, u32::MAX)]),
+            [(5, u32::MAX)]
+        );
+    }
+}
