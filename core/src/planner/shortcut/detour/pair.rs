@@ -644,6 +644,10 @@ mod tests {
         };
         let due = paths[0].end_s().min(paths[1].end_s());
         let (p0, p1) = pair_detour(&others, (0, 1), (targets[0], targets[1]), due).expect("a pair");
+        // No pair of paths is in before the slower robot could be alone.
+        let alone = |i: usize| g.move_time_s(JointAngles::FOLDED, targets[i]);
+        let too_soon = alone(0).max(alone(1)) - STEP_S;
+        assert!(pair_detour(&others, (0, 1), (targets[0], targets[1]), too_soon).is_none());
         for (i, p) in [&p0, &p1].into_iter().enumerate() {
             let alone = g.move_time_s(JointAngles::FOLDED, targets[i]);
             assert!(
