@@ -77,10 +77,11 @@ const STAGED_S: [f64; 4] = [1.0, 2.0, 3.0, 4.0];
 /// alone 1.3007 and 1.1247 (`docs/algorithm.md`).
 const STAGED_SEEN_S: [f64; 3] = [0.0, 12.0, 24.0];
 
-/// Where no lead is found, the latest robot and a late neighbour in its
-/// way (arriving after [`DETOUR_FROM`] of its time) may **pass each
-/// other** ([`detour::pair_detour`]), on planes of this many working
-/// robots or more. On large planes the latest arrivals come in such
+/// Where no lead is found, by the latest robot or by any robot in its
+/// way, the latest robot and a late neighbour in its way (arriving after
+/// [`DETOUR_FROM`] of its time) may **pass each other**
+/// ([`detour::pair_detour`]), on planes of this many working robots or
+/// more. On large planes the latest arrivals come in such
 /// pairs, each one's fastest path blind to the other shutting the other
 /// out: `hex:5000` seed 0 took 47.5 s without and 43.25 s with it
 /// (`docs/algorithm.md`). On the bench it brought 4 of the first 40
@@ -111,8 +112,9 @@ impl Shortener<'_> {
         let changes = match self.lead(paths, outcomes, targets, l) {
             Ok(changes) => changes,
             Err(in_the_way) => in_the_way
-                .into_iter()
-                .find_map(|j| self.lead(paths, outcomes, targets, j).ok())?,
+                .iter()
+                .find_map(|&j| self.lead(paths, outcomes, targets, j).ok())
+                .or_else(|| self.pass(paths, outcomes, targets, l, &in_the_way))?,
         };
         Some(
             changes
@@ -128,6 +130,29 @@ impl Shortener<'_> {
                 })
                 .collect(),
         )
+    }
+
+    /// Where no lead is found: robot `l` and one of the late robots of
+    /// `in_the_way` pass each other ([`PAIRS_FROM`]), the first pair
+    /// found, if all their changes arrive before `l` does now.
+    fn pass(
+        &self,
+        paths: &[RobotTrajectory],
+        outcomes: &[RobotOutcome],
+        targets: &[JointAngles],
+        l: usize,
+        in_the_way: &[usize],
+    ) -> Option<Changes> {
+        let working = self.plane.robots.iter().filter(|r| r.enabled).count();
+        if working < PAIRS_FROM {
+            return None;
+        }
+        let due = outcomes[l].arrival_s - MIN_GAIN_S;
+        let waits = detour::Waits::default();
+        in_the_way
+            .iter()
+            .filter(|&&m| outcomes[m].arrival_s >= DETOUR_FROM * outcomes[l].arrival_s)
+            .find_map(|&m| Replan::new(self, paths, targets, due, &waits).pair(l, m))
     }
 
     /// Robot `l` leads (module docs): the changes, if every robot they
@@ -169,16 +194,6 @@ impl Shortener<'_> {
             .or_else(|| {
                 let (blind, _) = start.blind(l, &touched, f64::INFINITY)?;
                 start.staged_leads(l, &touched, &blind, &stops)
-            })
-            .or_else(|| {
-                let working = self.plane.robots.iter().filter(|r| r.enabled).count();
-                touched
-                    .iter()
-                    .filter(|&&m| {
-                        working >= PAIRS_FROM
-                            && outcomes[m].arrival_s >= DETOUR_FROM * outcomes[l].arrival_s
-                    })
-                    .find_map(|&m| start.fork().pair(l, m))
             })
             .ok_or(touched)
     }
