@@ -30,6 +30,11 @@
 //! same rules against its own arrival: the first that does is taken,
 //! the passes run again over what it changed, and the latest robot may
 //! find its way then (bench seed 46: 36.75 s without, 23.35 s with).
+//!
+//! Where none of them leads either, on a large plane, the latest robot
+//! and a late neighbour in its way may **pass each other**: both robots'
+//! moves searched at once ([`detour::pair_detour`]), for the pairs in
+//! which either one's fastest path shuts the other out.
 
 use std::cell::{Cell, RefCell};
 
@@ -85,8 +90,8 @@ const STAGED_SEEN_S: [f64; 3] = [0.0, 12.0, 24.0];
 /// pairs, each one's fastest path blind to the other shutting the other
 /// out: `hex:5000` seed 0 took 47.5 s without and 43.25 s with it
 /// (`docs/algorithm.md`). On the bench it brought 4 of the first 40
-/// scenarios in sooner, none later, but its searches that fail tripled
-/// their planning (11.8 s -> 37.2 s); smaller planes keep their plans.
+/// scenarios in sooner, none later, but its searches that fail doubled
+/// their planning (9.9 s -> 21.0 s); smaller planes keep their plans.
 const PAIRS_FROM: usize = 900;
 
 /// A lead's changes: each robot's new path and arrival (s).

@@ -11,6 +11,7 @@
 //! takes each robot to one of the eight cells around or keeps it where
 //! it is (80 joint moves).
 
+use std::collections::BinaryHeap;
 use std::rc::Rc;
 
 use rustc_hash::{FxHashMap, FxHashSet};
@@ -22,22 +23,26 @@ use crate::trajectory::{JointPath, RobotTrajectory};
 use super::super::up_to;
 use super::around::{Around, Standing};
 use super::{Open, Others, STEP_S, simplified};
-use std::collections::BinaryHeap;
 
 /// The most states a pair search expands before it gives up: a pair's
 /// states are cells of both robots, and where the two cannot pass the
-/// search fills every pair of poses they can reach in time.
+/// search fills every pair of poses they can reach in time. The pairs
+/// taken on `hex:5000` seed 0 took 13,592 and 27,343; with 10,000 none
+/// was found there.
 const MAX_PAIR_EXPANSIONS: usize = 60_000;
 
 /// How many times a move's check between the two robots halves the step
 /// to prove it clear; a move it does not prove is not taken.
 const PAIR_PROOF_DEPTH: u32 = 6;
 
-/// The weight of the time both robots still need at full speed against
-/// the time spent, in the order states are expanded: any pair of paths in
-/// by the due time will do, and ordered by the estimate alone the search
-/// fills every pair of poses that arrives as early (the plateau before
-/// the targets are free).
+/// States are expanded in the order of the time spent plus this many
+/// times the sum of both robots' times to go ([`ToGo`]), not by the
+/// estimate (which prunes at the due time): any pair of paths in by the
+/// due time will do. On `hex:5000` seed 0 (`docs/algorithm.md`) the
+/// search ordered this way by the time to go at full speed instead ran
+/// out of expansions; with [`ToGo`] it found the pair in 13,592
+/// expansions, and in 14,075 with a weight of 4 (whose plan ended a
+/// quarter second later).
 const GREED: f64 = 2.0;
 
 /// A robot's cell (steps from its target in alpha and beta).
