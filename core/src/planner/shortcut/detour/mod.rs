@@ -222,7 +222,7 @@ pub(super) fn detour(
     if f64::from(free_from) * STEP_S >= due {
         return Err(barred());
     }
-    let mut frontier = Frontier::default();
+    let mut frontier: Frontier<State> = Frontier::default();
     // The estimated arrival of being at `cell` at step `k` (s), and the
     // same before it is raised to when the target is free.
     let estimate = |k: u32, cell: (i32, i32)| {
@@ -234,7 +234,7 @@ pub(super) fn detour(
     // state of the cell is pushed, and its safe intervals (most of a
     // search's time) are not worked out.
     let in_time = |k: u32, cell: (i32, i32)| estimate(k, cell).0 < due;
-    let push = |frontier: &mut Frontier, s: State| {
+    let push = |frontier: &mut Frontier<State>, s: State| {
         let (f, raw) = estimate(s.k, s.cell);
         if f < due {
             frontier.push(s, f, raw);
@@ -324,28 +324,61 @@ pub(super) fn detour(
     Err(barred())
 }
 
-/// The search's states and its open list: each cell and interval kept
-/// with its earliest step, and expanded once.
-#[derive(Default)]
-struct Frontier {
-    states: Vec<State>,
-    open: BinaryHeap<Open>,
-    best: FxHashMap<((i32, i32), usize), u32>,
-    closed: FxHashSet<((i32, i32), usize)>,
+/// A search state as its open list sees it: what it is kept by (a cell,
+/// or a pair of cells, and an interval), its earliest step, and whether
+/// the move into it is checked yet.
+trait Entry: Copy {
+    type Key: Copy + Eq + std::hash::Hash;
+    fn key(&self) -> Self::Key;
+    fn k(&self) -> u32;
+    fn checked(&self) -> bool;
 }
 
-impl Frontier {
+impl Entry for State {
+    type Key = ((i32, i32), usize);
+    fn key(&self) -> Self::Key {
+        (self.cell, self.interval)
+    }
+    fn k(&self) -> u32 {
+        self.k
+    }
+    fn checked(&self) -> bool {
+        self.checked_to.is_none()
+    }
+}
+
+/// The search's states and its open list: each cell and interval kept
+/// with its earliest step, and expanded once.
+struct Frontier<S: Entry> {
+    states: Vec<S>,
+    open: BinaryHeap<Open>,
+    best: FxHashMap<S::Key, u32>,
+    closed: FxHashSet<S::Key>,
+}
+
+impl<S: Entry> Default for Frontier<S> {
+    fn default() -> Self {
+        Self {
+            states: Vec::new(),
+            open: BinaryHeap::new(),
+            best: FxHashMap::default(),
+            closed: FxHashSet::default(),
+        }
+    }
+}
+
+impl<S: Entry> Frontier<S> {
     /// Adds `s` with its estimate `f` and the estimate before it was
     /// raised to when the target is free (s), unless its cell and interval
     /// are already reached as early by a checked state.
-    fn push(&mut self, s: State, f: f64, raw: f64) {
-        let key = (s.cell, s.interval);
-        if self.best.get(&key).is_none_or(|&seen| s.k < seen) {
-            if s.checked_to.is_none() {
-                self.best.insert(key, s.k);
+    fn push(&mut self, s: S, f: f64, raw: f64) {
+        let key = s.key();
+        if self.best.get(&key).is_none_or(|&seen| s.k() < seen) {
+            if s.checked() {
+                self.best.insert(key, s.k());
             }
             self.open
-                .push(Open::new(f, raw, s.k, self.states.len() as u32));
+                .push(Open::new(f, raw, s.k(), self.states.len() as u32));
             self.states.push(s);
         }
     }
@@ -353,15 +386,16 @@ impl Frontier {
     /// The next state to check or expand, with its index: a checked
     /// state is expanded once per cell and interval, an unchecked one
     /// only while no checked state reaches them as early.
-    fn pop(&mut self) -> Option<(u32, State)> {
+    fn pop(&mut self) -> Option<(u32, S)> {
         while let Some(open) = self.open.pop() {
             let state = open.state();
             let s = self.states[state as usize];
-            let key = (s.cell, s.interval);
+            let key = s.key();
             let best = self.best.get(&key).copied().unwrap_or(u32::MAX);
-            let live = match s.checked_to {
-                None => best >= s.k && self.closed.insert(key),
-                Some(_) => best > s.k && !self.closed.contains(&key),
+            let live = if s.checked() {
+                best >= s.k() && self.closed.insert(key)
+            } else {
+                best > s.k() && !self.closed.contains(&key)
             };
             if live {
                 return Some((state, s));

@@ -11,10 +11,9 @@
 //! takes each robot to one of the eight cells around or keeps it where
 //! it is (80 joint moves).
 
-use std::collections::BinaryHeap;
 use std::rc::Rc;
 
-use rustc_hash::{FxHashMap, FxHashSet};
+use rustc_hash::FxHashMap;
 
 use crate::planner::sampling::proven_clear;
 use crate::robot::JointAngles;
@@ -22,7 +21,7 @@ use crate::trajectory::{JointPath, RobotTrajectory};
 
 use super::super::up_to;
 use super::around::{Around, Standing};
-use super::{Open, Others, STEP_S, simplified};
+use super::{Entry, Frontier, Others, STEP_S, simplified};
 
 /// The most states a pair search expands before it gives up: a pair's
 /// states are cells of both robots, and where the two cannot pass the
@@ -176,9 +175,9 @@ pub(in crate::planner::shortcut) fn pair_detour(
         let f = (t + go(cells.0).max(go(cells.1))).max(f64::from(free_from) * STEP_S);
         (f, t + go(cells.0) + go(cells.1))
     };
-    let mut frontier = Frontier::default();
+    let mut frontier: Frontier<State> = Frontier::default();
     let to_go = [robots[0].to_go.clone(), robots[1].to_go.clone()];
-    let push = |frontier: &mut Frontier, s: State| {
+    let push = |frontier: &mut Frontier<State>, s: State| {
         let (f, _) = estimate(s.k, s.cells);
         if f < due {
             let t = f64::from(s.k) * STEP_S;
@@ -434,44 +433,16 @@ impl ToGo {
     }
 }
 
-/// The search's states and open list, as [`super::detour`]'s: each pair
-/// of cells and interval kept with its earliest step, expanded once.
-#[derive(Default)]
-struct Frontier {
-    states: Vec<State>,
-    open: BinaryHeap<Open>,
-    best: FxHashMap<((Cell, Cell), usize), u32>,
-    closed: FxHashSet<((Cell, Cell), usize)>,
-}
-
-impl Frontier {
-    fn push(&mut self, s: State, f: f64, raw: f64) {
-        let key = (s.cells, s.interval);
-        if self.best.get(&key).is_none_or(|&seen| s.k < seen) {
-            if s.checked_to.is_none() {
-                self.best.insert(key, s.k);
-            }
-            self.open
-                .push(Open::new(f, raw, s.k, self.states.len() as u32));
-            self.states.push(s);
-        }
+impl Entry for State {
+    type Key = ((Cell, Cell), usize);
+    fn key(&self) -> Self::Key {
+        (self.cells, self.interval)
     }
-
-    fn pop(&mut self) -> Option<(u32, State)> {
-        while let Some(open) = self.open.pop() {
-            let index = open.state();
-            let s = self.states[index as usize];
-            let key = (s.cells, s.interval);
-            let best = self.best.get(&key).copied().unwrap_or(u32::MAX);
-            let live = match s.checked_to {
-                None => best >= s.k && self.closed.insert(key),
-                Some(_) => best > s.k && !self.closed.contains(&key),
-            };
-            if live {
-                return Some((index, s));
-            }
-        }
-        None
+    fn k(&self) -> u32 {
+        self.k
+    }
+    fn checked(&self) -> bool {
+        self.checked_to.is_none()
     }
 }
 
