@@ -422,17 +422,30 @@ fn path_to(
     };
     chain.reverse();
     let leave = f64::from(left) * STEP_S;
-    // Each state's arrival, and the step before it where the robot waited
-    // in the cell before.
+    let corners = corners(chain.iter().map(|s| (s.k, angles_of(s.cell))));
+    (joined(own, leave, &corners), leave)
+}
+
+/// The corners of a path through states reached at steps `k` with the
+/// robot at `angles` (s, angles): each state's arrival, and the step
+/// before it where the robot waited in the cell before.
+fn corners(states: impl Iterator<Item = (u32, JointAngles)>) -> Vec<(f64, JointAngles)> {
     let mut corners = Vec::new();
-    for (m, c) in chain.iter().enumerate() {
-        if let Some(prev) = m.checked_sub(1).map(|p| chain[p])
-            && c.k > prev.k + 1
+    let mut prev: Option<(u32, JointAngles)> = None;
+    for (k, angles) in states {
+        if let Some((k0, at)) = prev
+            && k > k0 + 1
         {
-            corners.push((f64::from(c.k - 1) * STEP_S, angles_of(prev.cell)));
+            corners.push((f64::from(k - 1) * STEP_S, at));
         }
-        corners.push((f64::from(c.k) * STEP_S, angles_of(c.cell)));
+        corners.push((f64::from(k) * STEP_S, angles));
+        prev = Some((k, angles));
     }
+    corners
+}
+
+/// Robot `own`'s path up to `leave` (s), then through `corners`.
+fn joined(own: &RobotTrajectory, leave: f64, corners: &[(f64, JointAngles)]) -> RobotTrajectory {
     let joint = |old: &JointPath, of: fn(JointAngles) -> f64| {
         let mut points = up_to(old, leave);
         points.extend(corners.iter().map(|&(t, a)| (t, of(a))));
@@ -440,14 +453,11 @@ fn path_to(
             points: simplified(points),
         }
     };
-    (
-        RobotTrajectory {
-            robot: own.robot,
-            alpha: joint(&own.alpha, |a| a.alpha),
-            beta: joint(&own.beta, |a| a.beta),
-        },
-        leave,
-    )
+    RobotTrajectory {
+        robot: own.robot,
+        alpha: joint(&own.alpha, |a| a.alpha),
+        beta: joint(&own.beta, |a| a.beta),
+    }
 }
 
 /// `points` without the ones on a straight line between their neighbours

@@ -17,11 +17,10 @@ use rustc_hash::FxHashMap;
 
 use crate::planner::sampling::proven_clear;
 use crate::robot::JointAngles;
-use crate::trajectory::{JointPath, RobotTrajectory};
+use crate::trajectory::RobotTrajectory;
 
-use super::super::up_to;
 use super::around::{Around, Standing};
-use super::{Entry, Frontier, Others, STEP_S, simplified};
+use super::{Entry, Frontier, Others, STEP_S, corners, joined};
 
 /// The most states a pair search expands before it gives up: a pair's
 /// states are cells of both robots, and where the two cannot pass the
@@ -72,11 +71,6 @@ struct One<'a> {
     target: JointAngles,
     own: &'a RobotTrajectory,
     cells: FxHashMap<Cell, (Standing, Runs)>,
-    /// The first step from which its target cell is free for good.
-    free_from: u32,
-    /// Steps to its target on the lattice with everyone standing where
-    /// they end ([`ToGo`]).
-    to_go: ToGo,
 }
 
 impl<'a> One<'a> {
@@ -106,18 +100,16 @@ pub(in crate::planner::shortcut) fn pair_detour(
     let go = |c: Cell| (f64::from(c.0.abs()) * d.0 / va).max(f64::from(c.1.abs()) * d.1 / vb);
     let in_range =
         |a: JointAngles| g.alpha_range.contains(a.alpha) && g.beta_range.contains(a.beta);
-    let mut robots = [
-        ((l, target_l), (m, target_m)),
-        ((m, target_m), (l, target_l)),
-    ]
-    .map(|((i, target), partner)| One {
+    let mut robots = [(l, target_l), (m, target_m)].map(|(i, target)| One {
         around: Around::new(w, i, horizon),
         target,
         own: &w.paths[i],
         cells: FxHashMap::default(),
-        free_from: 0,
-        to_go: ToGo::new(w, i, target, partner, d),
     });
+    let to_go = [
+        ToGo::new(w, l, target_l, (m, target_m), d),
+        ToGo::new(w, m, target_m, (l, target_l), d),
+    ];
     // A robot's capsule at a cell and the runs of steps it may stand there
     // (the last step of a run that lasts for good as `u32::MAX`).
     let cell_of = |one: &mut One, c: Cell| -> (Standing, Runs) {
@@ -144,13 +136,14 @@ pub(in crate::planner::shortcut) fn pair_detour(
             })
             .clone()
     };
+    // The first step from which both targets are free for good.
+    let mut free_from = 0;
     for one in &mut robots {
-        one.free_from = match cell_of(one, (0, 0)).1.last() {
-            Some(&(f, u32::MAX)) => f,
+        match cell_of(one, (0, 0)).1.last() {
+            Some(&(f, u32::MAX)) => free_from = free_from.max(f),
             _ => return None,
-        };
+        }
     }
-    let free_from = robots[0].free_from.max(robots[1].free_from);
     if f64::from(free_from) * STEP_S >= due {
         return None;
     }
@@ -176,7 +169,6 @@ pub(in crate::planner::shortcut) fn pair_detour(
         (f, t + go(cells.0) + go(cells.1))
     };
     let mut frontier: Frontier<State> = Frontier::default();
-    let to_go = [robots[0].to_go.clone(), robots[1].to_go.clone()];
     let push = |frontier: &mut Frontier<State>, s: State| {
         let (f, _) = estimate(s.k, s.cells);
         if f < due {
@@ -328,7 +320,6 @@ pub(in crate::planner::shortcut) fn pair_detour(
 /// then, counted back from the target. Not a bound (a cell barred at the
 /// end may be open before), but it sees the way round that the time at
 /// full speed does not: it orders the search, and the bound prunes it.
-#[derive(Clone)]
 struct ToGo {
     lo: Cell,
     width: i32,
@@ -533,32 +524,13 @@ fn paths_to(
     let path = |r: usize| {
         let one = &robots[r];
         let cell = |s: &State| if r == 0 { s.cells.0 } else { s.cells.1 };
-        let mut corners = Vec::new();
-        for (n, c) in chain.iter().enumerate() {
-            if let Some(prev) = n.checked_sub(1).map(|p| chain[p])
-                && c.k > prev.k + 1
-            {
-                corners.push((f64::from(c.k - 1) * STEP_S, one.angles(cell(&prev), d)));
-            }
-            corners.push((f64::from(c.k) * STEP_S, one.angles(cell(c), d)));
-        }
+        let mut corners = corners(chain.iter().map(|s| (s.k, one.angles(cell(s), d))));
         // A robot that is in by the end stands there: its path ends when
         // it last moved.
         while corners.len() >= 2 && corners[corners.len() - 2].1 == corners[corners.len() - 1].1 {
             corners.pop();
         }
-        let joint = |old: &JointPath, of: fn(JointAngles) -> f64| {
-            let mut points = up_to(old, leave);
-            points.extend(corners.iter().map(|&(t, a)| (t, of(a))));
-            JointPath {
-                points: simplified(points),
-            }
-        };
-        RobotTrajectory {
-            robot: one.own.robot,
-            alpha: joint(&one.own.alpha, |a| a.alpha),
-            beta: joint(&one.own.beta, |a| a.beta),
-        }
+        joined(one.own, leave, &corners)
     };
     (path(0), path(1))
 }
@@ -572,7 +544,7 @@ mod tests {
     use crate::focal_plane::{Configuration, FocalPlane};
     use crate::layout::Layout;
     use crate::robot::RobotGeometry;
-    use crate::trajectory::Trajectory;
+    use crate::trajectory::{JointPath, Trajectory};
     use crate::verify::{VerifyOptions, verify};
 
     /// Robot `i` waits folded until `wait_s` (s), then goes straight to
