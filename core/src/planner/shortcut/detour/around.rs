@@ -230,6 +230,31 @@ impl<'a> Around<'a> {
         Standing::of(self.w.plane.capsule(self.i, a))
     }
 
+    /// Robot i's capsule at lattice pose `a` and its safe intervals there,
+    /// over only the steps it could be reached in from `start` at full
+    /// speed and, but at its target (`at_target`), could still arrive
+    /// from before `due` (s), `go_s` (s) at full speed away, within
+    /// `horizon` (steps).
+    pub(super) fn cell(
+        &self,
+        start: JointAngles,
+        a: JointAngles,
+        (at_target, go_s): (bool, f64),
+        due: f64,
+        horizon: u32,
+    ) -> (Standing, Rc<[(u32, u32)]>) {
+        let g = &self.w.plane.geometry;
+        let from = (g.move_time_s(start, a) / STEP_S - 1e-9).floor().max(0.0) as u32;
+        let last = if at_target {
+            self.steps
+        } else {
+            horizon.min(((due - go_s) / STEP_S).ceil().max(0.0) as u32 + 1)
+        };
+        let standing = self.capsule(a);
+        let runs = self.intervals(a, &standing, from, last);
+        (standing, runs)
+    }
+
     /// Whether the step from `from` at step k to `to` at step k + 1 keeps
     /// the margin (see [`Around::pair_clear`]).
     pub(super) fn step_clear(&self, from: JointAngles, to: JointAngles, k: u32) -> bool {

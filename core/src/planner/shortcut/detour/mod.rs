@@ -197,19 +197,7 @@ pub(super) fn detour(
     let mut cell_of = |c: (i32, i32)| -> Cell {
         cells
             .entry(c)
-            .or_insert_with(|| {
-                // Only the steps it could be reached in from the start at
-                // full speed, and could still arrive from before `due`.
-                let a = angles_of(c);
-                let from = (g.move_time_s(start, a) / STEP_S - 1e-9).floor().max(0.0) as u32;
-                let last = if c == (0, 0) {
-                    steps
-                } else {
-                    horizon.min(((due - go(c)) / STEP_S).ceil().max(0.0) as u32 + 1)
-                };
-                let standing = around.capsule(a);
-                (standing, around.intervals(a, &standing, from, last))
-            })
+            .or_insert_with(|| around.cell(start, angles_of(c), (c == (0, 0), go(c)), due, horizon))
             .clone()
     };
     let barred = || NoDetour::Barred {

@@ -120,15 +120,8 @@ pub(in crate::planner::shortcut) fn pair_detour(
         one.cells
             .entry(c)
             .or_insert_with(|| {
-                let from = (g.move_time_s(start, a) / STEP_S - 1e-9).floor().max(0.0) as u32;
-                let last = if c == (0, 0) {
-                    steps
-                } else {
-                    horizon.min(((due - go(c)) / STEP_S).ceil().max(0.0) as u32 + 1)
-                };
-                let standing = around.capsule(a);
-                let runs: Runs = around
-                    .intervals(a, &standing, from, last)
+                let (standing, runs) = around.cell(start, a, (c == (0, 0), go(c)), due, horizon);
+                let runs: Runs = runs
                     .iter()
                     .map(|&(f, e)| (f, if e == steps { u32::MAX } else { e }))
                     .collect();
