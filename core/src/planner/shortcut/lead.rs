@@ -34,7 +34,11 @@
 //! Where none of them leads either, on a large plane, the latest robot
 //! and a late neighbour in its way may **pass each other**: both robots'
 //! moves searched at once ([`detour::pair_detour`]), for the pairs in
-//! which either one's fastest path shuts the other out.
+//! which either one's fastest path shuts the other out. Where no pair is
+//! found, a pair may search blind to the rest of the robots in the
+//! latest robot's way (all of them, then each alone), and each of those
+//! it comes too close to makes room, as for a lead: on `hex:3000` seed 22
+//! robots 1719 and 1718 came in blind to robot 1579 (47.0 s -> 42.0 s).
 
 use std::cell::{Cell, RefCell};
 
@@ -139,7 +143,9 @@ impl Shortener<'_> {
 
     /// Where no lead is found: robot `l` and one of the late robots of
     /// `in_the_way` pass each other ([`PAIRS_FROM`]), the first pair
-    /// found, if all their changes arrive before `l` does now.
+    /// found, if all their changes arrive before `l` does now; failing
+    /// that, a pair blind to the rest of `in_the_way` (all of them, then
+    /// each alone), which then make room ([`Replan::pair`]).
     fn pass(
         &self,
         paths: &[RobotTrajectory],
@@ -154,10 +160,24 @@ impl Shortener<'_> {
         }
         let due = outcomes[l].arrival_s - MIN_GAIN_S;
         let waits = detour::Waits::default();
-        in_the_way
+        let late: Vec<usize> = in_the_way
             .iter()
-            .filter(|&&m| outcomes[m].arrival_s >= DETOUR_FROM * outcomes[l].arrival_s)
-            .find_map(|&m| Replan::new(self, paths, targets, due, &waits).pair(l, m))
+            .copied()
+            .filter(|&m| outcomes[m].arrival_s >= DETOUR_FROM * outcomes[l].arrival_s)
+            .collect();
+        let pair = |m: usize, ghosts: &[usize]| {
+            Replan::new(self, paths, targets, due, &waits).pair(l, m, ghosts)
+        };
+        late.iter().find_map(|&m| pair(m, &[])).or_else(|| {
+            late.iter().find_map(|&m| {
+                let rest: Vec<usize> = in_the_way.iter().copied().filter(|&k| k != m).collect();
+                let each = rest.iter().map(|&k| vec![k]).filter(|_| rest.len() > 1);
+                std::iter::once(rest.clone())
+                    .chain(each)
+                    .filter(|ghosts| !ghosts.is_empty())
+                    .find_map(|ghosts| pair(m, &ghosts))
+            })
+        })
     }
 
     /// Robot `l` leads (module docs): the changes, if every robot they
@@ -526,14 +546,17 @@ impl<'s, 'p> Replan<'s, 'p> {
     }
 
     /// Robots `l` and `m` pass each other ([`detour::pair_detour`]),
-    /// every other robot on its path.
-    fn pair(mut self, l: usize, m: usize) -> Option<Changes> {
+    /// every other robot on its path but `ghosts`, each of which they
+    /// come too close to then makes room ([`Self::make_room`], leading
+    /// in turn as a robot making room for a leader may).
+    fn pair(mut self, l: usize, m: usize, ghosts: &[usize]) -> Option<Changes> {
+        let unseen: Vec<usize> = [l, m].into_iter().chain(ghosts.iter().copied()).collect();
         let others = detour::Others {
             plane: self.s.plane,
             paths: &self.paths,
             speed: &self.s.speed,
             margin_mm: self.s.margin_mm,
-            ghosts: &[l, m],
+            ghosts: &unseen,
             ghosts_seen_s: 0.0,
             waits: None,
         };
@@ -545,6 +568,15 @@ impl<'s, 'p> Replan<'s, 'p> {
         )?;
         self.set(l, path_l);
         self.set(m, path_m);
+        let mut touched = self.touched_by(l, ghosts);
+        for k in self.touched_by(m, ghosts) {
+            if !touched.contains(&k) {
+                touched.push(k);
+            }
+        }
+        for k in touched {
+            self.make_room(k, FOLLOWS)?;
+        }
         self.changes()
     }
 
@@ -570,6 +602,9 @@ mod tests {
 
     use super::super::tests::{MARGIN_MM, arrived, held, shortener, through, verified};
     use super::*;
+    use crate::focal_plane::FocalPlane;
+    use crate::layout::Layout;
+    use crate::robot::RobotGeometry;
 
     /// With robot 1 on its path (`held`) robot 0 can come no sooner; when
     /// robot 0 leads, robot 1 folds out of its way at once.
@@ -622,6 +657,45 @@ mod tests {
         assert!(!tried.first(&[1], &paths[0]));
         assert!(tried.first(&[], &paths[0]));
         assert!(tried.first(&[1], &paths[1]));
+    }
+
+    /// Robots 0 and 1 of three (a triangle) wait 50 s folded before they
+    /// deploy; robot 2 holds its second arm 30 degrees out, across robot
+    /// 0's way, for 40 s before it folds. Searched together with robot 2
+    /// on its path the two find no way in by 30 s; blind to it they do,
+    /// and robot 2 makes room.
+    #[test]
+    fn a_pair_blind_to_a_robot_in_its_way_has_it_make_room() {
+        let plane = FocalPlane::new(&Layout::hex(3, 22.4), RobotGeometry::paper_bench());
+        assert_eq!(plane.neighbours(0), &[1, 2]);
+        let targets = [
+            JointAngles::new(0.0, 320.0),
+            JointAngles::new(0.0, 90.0),
+            JointAngles::FOLDED,
+        ];
+        let folded = JointAngles::FOLDED;
+        let paths = vec![
+            through(&plane, 0, &[folded, targets[0]], 50.0),
+            through(&plane, 1, &[folded, targets[1]], 50.0),
+            through(&plane, 2, &[JointAngles::new(180.0, 150.0), folded], 40.0),
+        ];
+        verified(&plane, &paths);
+        let s = shortener(&plane, &paths);
+        let waits = detour::Waits::default();
+        let due = 30.0;
+        let trial = || Replan::new(&s, &paths, &targets, due, &waits);
+        assert!(trial().pair(0, 1, &[]).is_none());
+        let changes = trial().pair(0, 1, &[2]).expect("a pair blind to robot 2");
+        let robots: Vec<usize> = changes.iter().map(|c| c.0).collect();
+        assert_eq!(robots, [0, 1, 2]);
+        let mut passed = paths.clone();
+        for (c, path, arrival) in changes {
+            assert!(arrival < due, "robot {c}: {arrival} s");
+            assert_eq!(path.at(f64::INFINITY), targets[c]);
+            assert_eq!(path.at(0.0), paths[c].at(0.0));
+            passed[c] = path;
+        }
+        assert!(verified(&plane, &passed) >= MARGIN_MM - super::super::MIN_STEP_MM);
     }
 
     #[test]

@@ -83,7 +83,7 @@ impl<'a> One<'a> {
 }
 
 /// Robots `l` and `m` to their targets at once, every other robot on its
-/// path (`w`, whose ghosts must be the two), both arriving before `due`
+/// path (`w`, whose ghosts must include the two), both arriving before `due`
 /// (s): their new paths, each its old one up to a step both leave theirs
 /// at. `None` where the search finds none or gives up.
 pub(in crate::planner::shortcut) fn pair_detour(
