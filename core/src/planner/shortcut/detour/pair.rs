@@ -26,8 +26,12 @@ use super::{Entry, Frontier, Others, STEP_S, corners, joined};
 /// states are cells of both robots, and where the two cannot pass the
 /// search fills every pair of poses they can reach in time. The pairs
 /// taken on `hex:5000` seed 0 took 13,592 and 27,343; with 10,000 none
-/// was found there.
-const MAX_PAIR_EXPANSIONS: usize = 60_000;
+/// was found there. With 60,000 the pairs of `hex:3000` seeds 1 and 19
+/// ran out; allowed a million (a build tracing them), they were found
+/// after 128,723 and 99,668 expansions, and others of seed 19 after
+/// 160,769 and 179,075, while the searches that found none ran on to
+/// 480,676 and more (`docs/algorithm.md`).
+const MAX_PAIR_EXPANSIONS: usize = 200_000;
 
 /// How many times a move's check between the two robots halves the step
 /// to prove it clear; a move it does not prove is not taken.
