@@ -87,7 +87,7 @@ pub(super) struct Others<'a> {
 #[derive(Clone, Copy)]
 struct State {
     cell: (i32, i32),
-    interval: usize,
+    interval: u32,
     k: u32,
     parent: Parent,
     checked_to: Option<u32>,
@@ -114,23 +114,48 @@ enum Parent {
 /// as one key of integers ordered as those are: the open list compares
 /// keys at every push and pop (with the four compared one by one, 8 % of
 /// the planning time of `hex:100` seed 0 went to its pops, by `perf`).
-#[derive(PartialEq, Eq, PartialOrd, Ord)]
-struct Open(Reverse<(u64, u64, u64)>);
+///
+/// The entry holds its state, so a state is kept only while it is open,
+/// or once it is expanded ([`Frontier::expand`]): nearly every state
+/// entered is unchecked and never expanded, and keeping them all was
+/// most of a pair search's memory (6.1 million states kept for 200,000
+/// expanded by one search of the 1000-robot bench plan, seed 0).
+struct Open<S> {
+    order: Reverse<(u64, u64, u64)>,
+    state: S,
+}
 
-impl Open {
+impl<S> Open<S> {
     /// The entry of `state`, at step `k`, estimated to arrive at `f` (s),
-    /// `raw` (s) before the estimate was raised.
-    fn new(f: f64, raw: f64, k: u32, state: u32) -> Self {
-        Self(Reverse((
+    /// `raw` (s) before the estimate was raised, the `nth` entered.
+    fn new(f: f64, raw: f64, k: u32, nth: u32, state: S) -> Self {
+        let order = Reverse((
             total_order(f),
             total_order(raw),
-            (u64::from(u32::MAX - k) << 32) | u64::from(state),
-        )))
+            (u64::from(u32::MAX - k) << 32) | u64::from(nth),
+        ));
+        Self { order, state }
     }
+}
 
-    /// The state this is the entry of.
-    fn state(&self) -> u32 {
-        (self.0.0.2 & u64::from(u32::MAX)) as u32
+// Ordered by the key alone: no two entries share one (`nth` differs).
+impl<S> PartialEq for Open<S> {
+    fn eq(&self, other: &Self) -> bool {
+        self.order == other.order
+    }
+}
+
+impl<S> Eq for Open<S> {}
+
+impl<S> PartialOrd for Open<S> {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl<S> Ord for Open<S> {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.order.cmp(&other.order)
     }
 }
 
@@ -249,7 +274,7 @@ pub(super) fn detour(
         if around.step_clear(from, to, k) {
             let s = State {
                 cell,
-                interval,
+                interval: interval as u32,
                 k: k + 1,
                 parent: Parent::Own(k),
                 checked_to: None,
@@ -258,7 +283,7 @@ pub(super) fn detour(
         }
     }
     let mut expanded = 0;
-    while let Some((state, s)) = frontier.pop() {
+    while let Some(s) = frontier.pop() {
         if let (Some(last), Parent::State(p)) = (s.checked_to, s.parent) {
             let from = frontier.states[p as usize].cell;
             let (here, there) = (angles_of(from), angles_of(s.cell));
@@ -275,14 +300,15 @@ pub(super) fn detour(
             }
             continue;
         }
-        if s.cell == (0, 0) && cell_of(s.cell).1[s.interval].1 == steps {
+        let state = frontier.expand(s);
+        if s.cell == (0, 0) && cell_of(s.cell).1[s.interval as usize].1 == steps {
             return Ok(path_to(own, &frontier.states, state, &angles_of));
         }
         expanded += 1;
         if expanded > MAX_EXPANSIONS {
             return Err(NoDetour::Unproven);
         }
-        let until = cell_of(s.cell).1[s.interval].1;
+        let until = cell_of(s.cell).1[s.interval as usize].1;
         for sa in -1..=1 {
             for sb in -1..=1 {
                 if sa == 0 && sb == 0 {
@@ -298,7 +324,7 @@ pub(super) fn detour(
                     if k0 <= k1 {
                         let unchecked = State {
                             cell,
-                            interval,
+                            interval: interval as u32,
                             k: k0,
                             parent: Parent::State(state),
                             checked_to: Some(k1),
@@ -323,7 +349,7 @@ trait Entry: Copy {
 }
 
 impl Entry for State {
-    type Key = ((i32, i32), usize);
+    type Key = ((i32, i32), u32);
     fn key(&self) -> Self::Key {
         (self.cell, self.interval)
     }
@@ -335,11 +361,14 @@ impl Entry for State {
     }
 }
 
-/// The search's states and its open list: each cell and interval kept
-/// with its earliest step, and expanded once.
+/// The search's open list and its expanded states: each cell and
+/// interval kept with its earliest step, and expanded once.
 struct Frontier<S: Entry> {
+    /// The states expanded, in order: what a state's parent points to.
     states: Vec<S>,
-    open: BinaryHeap<Open>,
+    open: BinaryHeap<Open<S>>,
+    /// How many entries have been pushed.
+    entered: u32,
     best: FxHashMap<S::Key, u32>,
     closed: FxHashSet<S::Key>,
 }
@@ -349,6 +378,7 @@ impl<S: Entry> Default for Frontier<S> {
         Self {
             states: Vec::new(),
             open: BinaryHeap::new(),
+            entered: 0,
             best: FxHashMap::default(),
             closed: FxHashSet::default(),
         }
@@ -365,19 +395,16 @@ impl<S: Entry> Frontier<S> {
             if s.checked() {
                 self.best.insert(key, s.k());
             }
-            self.open
-                .push(Open::new(f, raw, s.k(), self.states.len() as u32));
-            self.states.push(s);
+            self.open.push(Open::new(f, raw, s.k(), self.entered, s));
+            self.entered += 1;
         }
     }
 
-    /// The next state to check or expand, with its index: a checked
-    /// state is expanded once per cell and interval, an unchecked one
-    /// only while no checked state reaches them as early.
-    fn pop(&mut self) -> Option<(u32, S)> {
-        while let Some(open) = self.open.pop() {
-            let state = open.state();
-            let s = self.states[state as usize];
+    /// The next state to check or expand: a checked state is expanded
+    /// once per cell and interval, an unchecked one only while no checked
+    /// state reaches them as early.
+    fn pop(&mut self) -> Option<S> {
+        while let Some(Open { state: s, .. }) = self.open.pop() {
             let key = s.key();
             let best = self.best.get(&key).copied().unwrap_or(u32::MAX);
             let live = if s.checked() {
@@ -386,10 +413,17 @@ impl<S: Entry> Frontier<S> {
                 best > s.k() && !self.closed.contains(&key)
             };
             if live {
-                return Some((state, s));
+                return Some(s);
             }
         }
         None
+    }
+
+    /// Keeps checked state `s`, popped, as expanded: its index, for the
+    /// states it leads to.
+    fn expand(&mut self, s: S) -> u32 {
+        self.states.push(s);
+        (self.states.len() - 1) as u32
     }
 }
 
@@ -653,11 +687,11 @@ mod tests {
         // Least estimate first, then least raw estimate, later step, first state.
         let mut open = BinaryHeap::new();
         for (f, raw, k, state) in [(3.0, 1.0, 2, 0), (2.0, 2.0, 1, 1), (2.0, 1.0, 1, 2)] {
-            open.push(Open::new(f, raw, k, state));
+            open.push(Open::new(f, raw, k, state, state));
         }
-        open.push(Open::new(2.0, 1.0, 4, 3));
-        open.push(Open::new(2.0, 1.0, 4, 4));
-        let popped: Vec<u32> = std::iter::from_fn(|| open.pop().map(|o| o.state())).collect();
+        open.push(Open::new(2.0, 1.0, 4, 3, 3));
+        open.push(Open::new(2.0, 1.0, 4, 4, 4));
+        let popped: Vec<u32> = std::iter::from_fn(|| open.pop().map(|o| o.state)).collect();
         assert_eq!(popped, [3, 4, 2, 1, 0]);
     }
 

@@ -20,7 +20,7 @@ use crate::robot::JointAngles;
 use crate::trajectory::RobotTrajectory;
 
 use super::around::{Around, Standing};
-use super::{Entry, Frontier, Others, STEP_S, corners, joined};
+use super::{Entry, Frontier, Others, Parent, STEP_S, corners, joined};
 
 /// The most states a pair search expands before it gives up: a pair's
 /// states are cells of both robots, and where the two cannot pass the
@@ -55,16 +55,15 @@ type Cell = (i32, i32);
 type Runs = Rc<[(u32, u32)]>;
 
 /// A state: both robots' cells, one of the pair's safe intervals there,
-/// the earliest step both are there in it, where it came from, and (for
+/// the earliest step both are there in it, where it came from (for a
+/// first state, the step both robots left their own paths at), and (for
 /// a state entered unchecked) the last step its move may be taken at.
 #[derive(Clone, Copy)]
 struct State {
     cells: (Cell, Cell),
-    interval: usize,
+    interval: u32,
     k: u32,
-    parent: Option<u32>,
-    /// For a first state: the step both robots left their own paths at.
-    left: u32,
+    parent: Parent,
     checked_to: Option<u32>,
 }
 
@@ -243,18 +242,17 @@ pub(in crate::planner::shortcut) fn pair_detour(
         if entered {
             let s = State {
                 cells,
-                interval,
+                interval: interval as u32,
                 k: k + 1,
-                parent: None,
-                left: k,
+                parent: Parent::Own(k),
                 checked_to: None,
             };
             push(&mut frontier, s);
         }
     }
     let mut expanded = 0;
-    while let Some((index, s)) = frontier.pop() {
-        if let (Some(last), Some(p)) = (s.checked_to, s.parent) {
+    while let Some(s) = frontier.pop() {
+        if let (Some(last), Parent::State(p)) = (s.checked_to, s.parent) {
             let from = frontier.states[p as usize].cells;
             if let Some(k) = (s.k..=last).find(|&k| move_clear(&mut robots, from, s.cells, k - 1)) {
                 let checked = State {
@@ -266,15 +264,16 @@ pub(in crate::planner::shortcut) fn pair_detour(
             }
             continue;
         }
+        let index = frontier.expand(s);
         let runs = pair_of(&mut robots, s.cells);
-        if s.cells == ((0, 0), (0, 0)) && runs[s.interval].1 == u32::MAX {
+        if s.cells == ((0, 0), (0, 0)) && runs[s.interval as usize].1 == u32::MAX {
             return Some(paths_to(&robots, &frontier.states, index, d));
         }
         expanded += 1;
         if expanded > MAX_PAIR_EXPANSIONS {
             return None;
         }
-        let until = runs[s.interval].1;
+        let until = runs[s.interval as usize].1;
         for ml in MOVES {
             for mm in MOVES {
                 if ml == (0, 0) && mm == (0, 0) {
@@ -296,10 +295,9 @@ pub(in crate::planner::shortcut) fn pair_detour(
                     if k0 <= k1 {
                         let unchecked = State {
                             cells,
-                            interval,
+                            interval: interval as u32,
                             k: k0,
-                            parent: Some(index),
-                            left: s.left,
+                            parent: Parent::State(index),
                             checked_to: Some(k1),
                         };
                         push(&mut frontier, unchecked);
@@ -422,7 +420,7 @@ impl ToGo {
 }
 
 impl Entry for State {
-    type Key = ((Cell, Cell), usize);
+    type Key = ((Cell, Cell), u32);
     fn key(&self) -> Self::Key {
         (self.cells, self.interval)
     }
@@ -513,11 +511,14 @@ fn paths_to(
     d: (f64, f64),
 ) -> (RobotTrajectory, RobotTrajectory) {
     let mut chain = vec![states[last as usize]];
-    while let Some(p) = chain[chain.len() - 1].parent {
-        chain.push(states[p as usize]);
-    }
+    let left = loop {
+        match chain[chain.len() - 1].parent {
+            Parent::State(p) => chain.push(states[p as usize]),
+            Parent::Own(k) => break k,
+        }
+    };
     chain.reverse();
-    let leave = f64::from(chain[0].left) * STEP_S;
+    let leave = f64::from(left) * STEP_S;
     let path = |r: usize| {
         let one = &robots[r];
         let cell = |s: &State| if r == 0 { s.cells.0 } else { s.cells.1 };
