@@ -252,7 +252,7 @@ fn fall_back(
         return field;
     }
     let short: Vec<bool> = field.outcomes.iter().map(|o| !o.arrived).collect();
-    let from_start = |outcomes: &[RobotOutcome]| {
+    let from_start = |outcomes: &[RobotOutcome], limits: fallback::Limits| {
         let fresh: Vec<RobotTrajectory> = plane
             .robots
             .iter()
@@ -277,10 +277,13 @@ fn fall_back(
             .collect();
         Finished {
             from_start: true,
-            ..finish(plane, fresh, waiting, 0.0, targets, params)
+            ..finish(plane, fresh, waiting, 0.0, targets, params, limits)
         }
     };
-    let from_field = |f: Finished| finish(plane, f.paths, f.outcomes, f.end_s, targets, params);
+    let from_field = |f: Finished| {
+        let limits = fallback::Limits::DEFAULT;
+        finish(plane, f.paths, f.outcomes, f.end_s, targets, params, limits)
+    };
     let complete = |f: &Finished| f.outcomes.iter().all(|o| o.arrived);
     // The second if it brings more robots in (a complete one does, the
     // first having left some short).
@@ -293,9 +296,19 @@ fn fall_back(
         }
     };
     if params.fallback_from_start && fallback::from_start_pays(plane, &short) {
-        let first = from_start(&field.outcomes);
+        let mut first = from_start(&field.outcomes, fallback::Limits::DEFAULT);
         if complete(&first) {
             return first;
+        }
+        // From the start every robot is in one cluster, attempted only in
+        // part on a plane past the limit: whole, it may bring all in
+        // (`fallback::Limits::WHOLE`), sooner than from the field's end.
+        if fallback::Limits::DEFAULT.bind(plane) {
+            let whole = from_start(&field.outcomes, fallback::Limits::WHOLE);
+            if complete(&whole) {
+                return whole;
+            }
+            first = better(first, whole);
         }
         return better(first, from_field(field));
     }
@@ -304,11 +317,12 @@ fn fall_back(
     if complete(&first) {
         return first;
     }
-    better(first, from_start(&outcomes))
+    better(first, from_start(&outcomes, fallback::Limits::DEFAULT))
 }
 
-/// Runs the fallback on what the field left short, if anything: the paths,
-/// outcomes, end time (s) and fallback waves, from where the field stopped.
+/// Runs the fallback on what the field left short, if anything, within
+/// `limits`: the paths, outcomes, end time (s) and fallback waves, from
+/// where the field stopped.
 fn finish(
     plane: &FocalPlane,
     mut paths: Vec<RobotTrajectory>,
@@ -316,6 +330,7 @@ fn finish(
     mut end_s: f64,
     targets: &[JointAngles],
     params: &CapfParams,
+    limits: fallback::Limits,
 ) -> Finished {
     if outcomes.iter().all(|o| o.arrived) {
         return Finished {
@@ -347,7 +362,7 @@ fn finish(
         end_s,
         params.hold_margin_mm * 0.2,
         params.arrival_tolerance_deg,
-        fallback::Limits::DEFAULT,
+        limits,
     );
     end_s = end_s.max(report.end_s);
     for (i, o) in outcomes.iter_mut().enumerate() {

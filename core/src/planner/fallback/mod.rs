@@ -59,7 +59,8 @@ const CLUSTER_GROWTH: usize = 1;
 /// limit of 64, 104 robots stayed short; without, all arrive, in 3.6 s of
 /// planning now, `csa plan --layout hex:500 --seed 0`); at 5000 robots a
 /// limit of 4096 brought no more robots in and took half as long again
-/// (`docs/algorithm.md`).
+/// (`docs/algorithm.md`). Past it, [`Limits::WHOLE`] is what the planner
+/// tries next.
 const MAX_CLUSTER: usize = 1024;
 
 /// At most this many path searches to find a robot that can make way.
@@ -94,6 +95,26 @@ impl Limits {
         max_cluster: MAX_CLUSTER,
         passes: PASSES,
     };
+
+    /// Every cluster attempted whole, however large: for a plane whose
+    /// fallback from the start configuration left robots short within
+    /// [`Limits::DEFAULT`]. There every robot is in one cluster, and the
+    /// partial attempt it gets past [`MAX_CLUSTER`] can leave a knot of a
+    /// few robots that no later pass brings in; attempted whole, all 5000
+    /// robots of `hex:5000` seeds 7 and 38 arrived (`docs/algorithm.md`).
+    /// Not the default: on seeds 12, 13 and 28 of the same suite, whose
+    /// partial attempts brought every robot in, the whole attempts ended
+    /// 1.7 to 4.5 s later.
+    pub(crate) const WHOLE: Self = Self {
+        max_cluster: usize::MAX,
+        passes: PASSES,
+    };
+
+    /// Whether these limits can leave a cluster of `plane` unattempted:
+    /// it has more working robots than the largest cluster attempted.
+    pub(crate) fn bind(&self, plane: &FocalPlane) -> bool {
+        plane.robots.iter().filter(|r| r.enabled).count() > self.max_cluster
+    }
 }
 
 /// Moves the robots not yet at their targets (within `tolerance_deg`) from
@@ -475,6 +496,23 @@ pub(super) mod tests {
     use crate::trajectory::Trajectory;
     use crate::verify::{VerifyOptions, verify};
     use crate::{Scenario, ScenarioSpec};
+
+    /// The limits bind on a plane with more working robots than their
+    /// largest cluster, and [`Limits::WHOLE`] never does.
+    #[test]
+    fn limits_bind_past_their_largest_cluster() {
+        let layout = crate::layout::Layout::hex(19, 22.4);
+        let mut plane = FocalPlane::new(&layout, crate::robot::RobotGeometry::paper_bench());
+        assert!(!Limits::DEFAULT.bind(&plane));
+        assert!(!Limits::WHOLE.bind(&plane));
+        let small = Limits {
+            max_cluster: 18,
+            passes: PASSES,
+        };
+        assert!(small.bind(&plane));
+        plane.robots[4].enabled = false;
+        assert!(!small.bind(&plane));
+    }
 
     /// The waves from `start`, each starting when the one before has
     /// ended: where the robots end, and the verifier's report on their
