@@ -300,9 +300,9 @@ fn fall_back(
         if complete(&first) {
             return first;
         }
-        // From the start every robot is in one cluster, attempted only in
-        // part on a plane past the limit: whole, it may bring all in
-        // (`fallback::Limits::WHOLE`), sooner than from the field's end.
+        // From the start nearly every robot is in one cluster, attempted
+        // only in part on a plane past the limit: whole, it may bring all
+        // in (`fallback::Limits::WHOLE`), sooner than from the field's end.
         if fallback::Limits::DEFAULT.bind(plane) {
             let whole = from_start(&field.outcomes, fallback::Limits::WHOLE);
             if complete(&whole) {

@@ -98,10 +98,11 @@ impl Limits {
 
     /// Every cluster attempted whole, however large: for a plane whose
     /// fallback from the start configuration left robots short within
-    /// [`Limits::DEFAULT`]. There every robot is in one cluster, and the
-    /// partial attempt it gets past [`MAX_CLUSTER`] can leave a knot of a
-    /// few robots that no later pass brings in; attempted whole, all 5000
-    /// robots of `hex:5000` seeds 7 and 38 arrived (`docs/algorithm.md`).
+    /// [`Limits::DEFAULT`]. There nearly every robot is in one cluster,
+    /// and the partial attempt it gets past [`MAX_CLUSTER`] can leave a
+    /// knot of a few robots that no later pass brings in; attempted whole,
+    /// all 5000 robots of `hex:5000` seeds 7, 34 and 38 arrived
+    /// (`docs/algorithm.md`).
     /// Not the default: on seeds 12, 13 and 28 of the same suite, whose
     /// partial attempts brought every robot in, the whole attempts ended
     /// 1.7 to 4.5 s later.
