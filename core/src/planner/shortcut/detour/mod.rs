@@ -302,7 +302,7 @@ pub(super) fn detour(
         }
         let state = frontier.expand(s);
         if s.cell == (0, 0) && cell_of(s.cell).1[s.interval as usize].1 == steps {
-            return Ok(path_to(own, &frontier.states, state, &angles_of));
+            return Ok(path_to(own, frontier.chain(state), &angles_of));
         }
         expanded += 1;
         if expanded > MAX_EXPANSIONS {
@@ -339,13 +339,14 @@ pub(super) fn detour(
 }
 
 /// A search state as its open list sees it: what it is kept by (a cell,
-/// or a pair of cells, and an interval), its earliest step, and whether
-/// the move into it is checked yet.
+/// or a pair of cells, and an interval), its earliest step, whether the
+/// move into it is checked yet, and where it came from.
 trait Entry: Copy {
     type Key: Copy + Eq + std::hash::Hash;
     fn key(&self) -> Self::Key;
     fn k(&self) -> u32;
     fn checked(&self) -> bool;
+    fn parent(&self) -> Parent;
 }
 
 impl Entry for State {
@@ -358,6 +359,9 @@ impl Entry for State {
     }
     fn checked(&self) -> bool {
         self.checked_to.is_none()
+    }
+    fn parent(&self) -> Parent {
+        self.parent
     }
 }
 
@@ -425,24 +429,30 @@ impl<S: Entry> Frontier<S> {
         self.states.push(s);
         (self.states.len() - 1) as u32
     }
+
+    /// The expanded states from the first to the one at index `last`,
+    /// and the step the first left the own path at.
+    fn chain(&self, last: u32) -> (Vec<S>, u32) {
+        let mut chain = vec![self.states[last as usize]];
+        let left = loop {
+            match chain[chain.len() - 1].parent() {
+                Parent::State(p) => chain.push(self.states[p as usize]),
+                Parent::Own(k) => break k,
+            }
+        };
+        chain.reverse();
+        (chain, left)
+    }
 }
 
-/// The path through the states ending at `last`, waits included, after
-/// the old path up to where it was left; and when it was left (s).
+/// The path through the states of `chain` ([`Frontier::chain`]), waits
+/// included, after the old path up to where it was left (step `left`);
+/// and when it was left (s).
 fn path_to(
     own: &RobotTrajectory,
-    states: &[State],
-    last: u32,
+    (chain, left): (Vec<State>, u32),
     angles_of: &dyn Fn((i32, i32)) -> JointAngles,
 ) -> (RobotTrajectory, f64) {
-    let mut chain = vec![states[last as usize]];
-    let left = loop {
-        match chain[chain.len() - 1].parent {
-            Parent::State(p) => chain.push(states[p as usize]),
-            Parent::Own(k) => break k,
-        }
-    };
-    chain.reverse();
     let leave = f64::from(left) * STEP_S;
     let corners = corners(chain.iter().map(|s| (s.k, angles_of(s.cell))));
     (joined(own, leave, &corners), leave)

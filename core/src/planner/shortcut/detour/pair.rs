@@ -267,7 +267,7 @@ pub(in crate::planner::shortcut) fn pair_detour(
         let index = frontier.expand(s);
         let runs = pair_of(&mut robots, s.cells);
         if s.cells == ((0, 0), (0, 0)) && runs[s.interval as usize].1 == u32::MAX {
-            return Some(paths_to(&robots, &frontier.states, index, d));
+            return Some(paths_to(&robots, frontier.chain(index), d));
         }
         expanded += 1;
         if expanded > MAX_PAIR_EXPANSIONS {
@@ -430,6 +430,9 @@ impl Entry for State {
     fn checked(&self) -> bool {
         self.checked_to.is_none()
     }
+    fn parent(&self) -> Parent {
+        self.parent
+    }
 }
 
 /// A robot's moves: to one of the eight cells around, or staying.
@@ -502,22 +505,14 @@ fn between_clear(
     )
 }
 
-/// Both robots' paths through the states ending at `last`, waits
-/// included, after their own paths up to the step they left them at.
+/// Both robots' paths through the states of `chain`
+/// ([`Frontier::chain`]), waits included, after their own paths up to the
+/// step `left` they left them at.
 fn paths_to(
     robots: &[One; 2],
-    states: &[State],
-    last: u32,
+    (chain, left): (Vec<State>, u32),
     d: (f64, f64),
 ) -> (RobotTrajectory, RobotTrajectory) {
-    let mut chain = vec![states[last as usize]];
-    let left = loop {
-        match chain[chain.len() - 1].parent {
-            Parent::State(p) => chain.push(states[p as usize]),
-            Parent::Own(k) => break k,
-        }
-    };
-    chain.reverse();
     let leave = f64::from(left) * STEP_S;
     let path = |r: usize| {
         let one = &robots[r];
