@@ -31,8 +31,7 @@ mod around;
 mod pair;
 mod waits;
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
+use std::collections::{BTreeMap, VecDeque};
 use std::rc::Rc;
 
 use rustc_hash::{FxHashMap, FxHashSet};
@@ -107,56 +106,18 @@ enum Parent {
     Own(u32),
 }
 
-/// An open entry, least first: its estimated arrival (s); among equals,
-/// the estimate before it was raised to when the target is free (on that
-/// plateau the later steps first expanded intervals over and over), then
-/// the later step (nearer the goal), then the state entered first. Kept
-/// as one key of integers ordered as those are: the open list compares
-/// keys at every push and pop (with the four compared one by one, 8 % of
-/// the planning time of `hex:100` seed 0 went to its pops, by `perf`).
-///
-/// The entry holds its state, so a state is kept only while it is open,
-/// or once it is expanded ([`Frontier::expand`]): nearly every state
-/// entered is unchecked and never expanded, and keeping them all was
-/// most of a pair search's memory (6.1 million states kept for 200,000
-/// expanded by one search of the 1000-robot bench plan, seed 0).
-struct Open<S> {
-    order: Reverse<(u64, u64, u64)>,
-    state: S,
-}
+/// Where an open entry stands, least first: its estimated arrival (s);
+/// among equals, the estimate before it was raised to when the target
+/// is free (on that plateau the later steps first expanded intervals over
+/// and over), then the later step (nearer the goal). Kept as integers
+/// ordered as those are. Among the entries of one place the one entered
+/// first comes first.
+type Place = (u64, u64, u32);
 
-impl<S> Open<S> {
-    /// The entry of `state`, at step `k`, estimated to arrive at `f` (s),
-    /// `raw` (s) before the estimate was raised, the `nth` entered.
-    fn new(f: f64, raw: f64, k: u32, nth: u32, state: S) -> Self {
-        let order = Reverse((
-            total_order(f),
-            total_order(raw),
-            (u64::from(u32::MAX - k) << 32) | u64::from(nth),
-        ));
-        Self { order, state }
-    }
-}
-
-// Ordered by the key alone: no two entries share one (`nth` differs).
-impl<S> PartialEq for Open<S> {
-    fn eq(&self, other: &Self) -> bool {
-        self.order == other.order
-    }
-}
-
-impl<S> Eq for Open<S> {}
-
-impl<S> PartialOrd for Open<S> {
-    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-impl<S> Ord for Open<S> {
-    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        self.order.cmp(&other.order)
-    }
+/// The place of an entry at step `k`, estimated to arrive at `f` (s),
+/// `raw` (s) before the estimate was raised.
+fn place(f: f64, raw: f64, k: u32) -> Place {
+    (total_order(f), total_order(raw), u32::MAX - k)
 }
 
 /// `x`'s bits as an integer ordered as [`f64::total_cmp`] orders them.
@@ -367,12 +328,23 @@ impl Entry for State {
 
 /// The search's open list and its expanded states: each cell and
 /// interval kept with its earliest step, and expanded once.
+///
+/// The open list is a queue per [`Place`], in the order of the places: a
+/// search's estimates are whole steps, so a few places hold every entry
+/// (at the cap of a pair search of the 1000-robot bench plan, seed 0,
+/// 760,348 entries in 2,131 places), and an entry is taken or put in its
+/// place at once, where a binary heap over them all sifted through its
+/// depth at each pop (39 % of that plan's time, by `perf`). The entry
+/// holds its state, so a state is kept only while it is open, or once it
+/// is expanded ([`Frontier::expand`]): nearly every state entered is
+/// unchecked and never expanded, and keeping them all was most of a pair
+/// search's memory (6.1 million states kept for 200,000 expanded by that
+/// search).
 struct Frontier<S: Entry> {
     /// The states expanded, in order: what a state's parent points to.
     states: Vec<S>,
-    open: BinaryHeap<Open<S>>,
-    /// How many entries have been pushed.
-    entered: u32,
+    /// The open entries by place, none empty.
+    open: BTreeMap<Place, VecDeque<S>>,
     best: FxHashMap<S::Key, u32>,
     closed: FxHashSet<S::Key>,
 }
@@ -381,8 +353,7 @@ impl<S: Entry> Default for Frontier<S> {
     fn default() -> Self {
         Self {
             states: Vec::new(),
-            open: BinaryHeap::new(),
-            entered: 0,
+            open: BTreeMap::new(),
             best: FxHashMap::default(),
             closed: FxHashSet::default(),
         }
@@ -399,8 +370,10 @@ impl<S: Entry> Frontier<S> {
             if s.checked() {
                 self.best.insert(key, s.k());
             }
-            self.open.push(Open::new(f, raw, s.k(), self.entered, s));
-            self.entered += 1;
+            self.open
+                .entry(place(f, raw, s.k()))
+                .or_default()
+                .push_back(s);
         }
     }
 
@@ -408,7 +381,12 @@ impl<S: Entry> Frontier<S> {
     /// once per cell and interval, an unchecked one only while no checked
     /// state reaches them as early.
     fn pop(&mut self) -> Option<S> {
-        while let Some(Open { state: s, .. }) = self.open.pop() {
+        while let Some(mut first) = self.open.first_entry() {
+            let queue = first.get_mut();
+            let s = queue.pop_front().expect("no place is kept empty");
+            if queue.is_empty() {
+                first.remove();
+            }
             let key = s.key();
             let best = self.best.get(&key).copied().unwrap_or(u32::MAX);
             let live = if s.checked() {
@@ -680,8 +658,8 @@ mod tests {
         assert!(seen.end_s() >= blind.end_s());
     }
 
-    /// The open list's keys order as [`f64::total_cmp`] and the entries'
-    /// fields do.
+    /// The open list's places order as [`f64::total_cmp`] and the
+    /// entries' fields do.
     #[test]
     fn open_entries_order_as_their_fields() {
         let xs = [-3.5, -0.0, 0.0, 1e-300, 0.25, 12.0, 40.5, f64::INFINITY];
@@ -694,14 +672,26 @@ mod tests {
                 );
             }
         }
-        // Least estimate first, then least raw estimate, later step, first state.
-        let mut open = BinaryHeap::new();
-        for (f, raw, k, state) in [(3.0, 1.0, 2, 0), (2.0, 2.0, 1, 1), (2.0, 1.0, 1, 2)] {
-            open.push(Open::new(f, raw, k, state, state));
+        // Least estimate first, then least raw estimate, later step, first entered.
+        let mut frontier: Frontier<State> = Frontier::default();
+        let entries = [
+            (3.0, 1.0, 2),
+            (2.0, 2.0, 1),
+            (2.0, 1.0, 1),
+            (2.0, 1.0, 4),
+            (2.0, 1.0, 4),
+        ];
+        for (n, (f, raw, k)) in entries.into_iter().enumerate() {
+            let s = State {
+                cell: (n as i32, 0),
+                interval: 0,
+                k,
+                parent: Parent::Own(0),
+                checked_to: None,
+            };
+            frontier.push(s, f, raw);
         }
-        open.push(Open::new(2.0, 1.0, 4, 3, 3));
-        open.push(Open::new(2.0, 1.0, 4, 4, 4));
-        let popped: Vec<u32> = std::iter::from_fn(|| open.pop().map(|o| o.state)).collect();
+        let popped: Vec<i32> = std::iter::from_fn(|| frontier.pop().map(|s| s.cell.0)).collect();
         assert_eq!(popped, [3, 4, 2, 1, 0]);
     }
 
