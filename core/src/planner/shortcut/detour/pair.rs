@@ -20,7 +20,7 @@ use crate::robot::JointAngles;
 use crate::trajectory::RobotTrajectory;
 
 use super::around::{Around, Standing};
-use super::{Entry, Frontier, Others, Parent, STEP_S, corners, joined};
+use super::{Entry, Frontier, NoDetour, Others, Parent, STEP_S, corners, detour, joined};
 
 /// The most states a pair search expands before it gives up: a pair's
 /// states are cells of both robots, and where the two cannot pass the
@@ -142,6 +142,17 @@ pub(in crate::planner::shortcut) fn pair_detour(
     }
     if f64::from(free_from) * STEP_S >= due {
         return None;
+    }
+    // Each robot's moves in a pair are moves its own search takes with the
+    // other not there (the same lattice, safe intervals and checks, and
+    // the pair's bound prunes no less): where that search proves there is
+    // no way in by the due time, there is no pair. On the 1000-robot bench
+    // plan (seed 0) robot 612's own search proved so in under 10 ms, twice,
+    // where the pair search with robot 611 ran to its cap (1.3 s each).
+    for (i, target) in [(l, target_l), (m, target_m)] {
+        if let Err(NoDetour::Barred { .. }) = detour(w, i, target, due, f64::INFINITY) {
+            return None;
+        }
     }
     let margin = w.margin_mm;
     let mut pairs: FxHashMap<(Cell, Cell), Runs> = FxHashMap::default();
