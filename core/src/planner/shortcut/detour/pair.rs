@@ -58,13 +58,65 @@ type Runs = Rc<[(u32, u32)]>;
 /// the earliest step both are there in it, where it came from (for a
 /// first state, the step both robots left their own paths at), and (for
 /// a state entered unchecked) the last step its move may be taken at.
+///
+/// Packed into 24 bytes (40 as plain fields): nearly all of a pair
+/// search's memory is its open entries, up to 1.7 million of them in a
+/// search at its cap on the 1000-robot bench plan (seed 1).
 #[derive(Clone, Copy)]
 struct State {
-    cells: (Cell, Cell),
+    /// Both robots' cells, each within [`CELL_REACH`] of its target.
+    cells: [i16; 4],
     interval: u32,
     k: u32,
-    parent: Parent,
-    checked_to: Option<u32>,
+    /// The index of the parent state, or [`OWN`] and the step left at.
+    parent: u32,
+    /// The last step the move may be taken at, or `u32::MAX` once checked.
+    checked_to: u32,
+}
+
+/// The flag of a first state's [`State::parent`].
+const OWN: u32 = 1 << 31;
+
+/// How far from its target (lattice steps of either joint) a robot's cell
+/// in a [`State`] may be: joint ranges over this many steps are searched
+/// by no pair (a joint under 0.05 deg/s over 360 degrees).
+const CELL_REACH: f64 = i16::MAX as f64 - 2.0;
+
+impl State {
+    fn new(cells: (Cell, Cell), interval: usize, k: u32, parent: Parent) -> Self {
+        let ((a, b), (c, e)) = cells;
+        Self {
+            cells: [a, b, c, e].map(|x| x as i16),
+            interval: interval as u32,
+            k,
+            parent: match parent {
+                Parent::State(p) => {
+                    debug_assert!(p < OWN, "state {p} past the packed indices");
+                    p
+                }
+                Parent::Own(k) => OWN | k,
+            },
+            checked_to: u32::MAX,
+        }
+    }
+
+    /// The state entered unchecked, its move taken by step `last` at the
+    /// latest.
+    fn unchecked(self, last: u32) -> Self {
+        Self {
+            checked_to: last,
+            ..self
+        }
+    }
+
+    fn cells(&self) -> (Cell, Cell) {
+        let [a, b, c, e] = self.cells.map(i32::from);
+        ((a, b), (c, e))
+    }
+
+    fn checked_to(&self) -> Option<u32> {
+        (self.checked_to != u32::MAX).then_some(self.checked_to)
+    }
 }
 
 /// One of the two robots: its surroundings (the other not seen), target,
@@ -99,6 +151,11 @@ pub(in crate::planner::shortcut) fn pair_detour(
     let g = &plane.geometry;
     let (va, vb) = (g.alpha_speed_dps, g.beta_speed_dps);
     let d = (va * STEP_S, vb * STEP_S);
+    if g.alpha_range.max_deg - g.alpha_range.min_deg > CELL_REACH * d.0
+        || g.beta_range.max_deg - g.beta_range.min_deg > CELL_REACH * d.1
+    {
+        return None;
+    }
     let horizon = (due / STEP_S).ceil() as u32 + 1;
     let go = |c: Cell| (f64::from(c.0.abs()) * d.0 / va).max(f64::from(c.1.abs()) * d.1 / vb);
     let in_range =
@@ -177,10 +234,11 @@ pub(in crate::planner::shortcut) fn pair_detour(
     };
     let mut frontier: Frontier<State> = Frontier::default();
     let push = |frontier: &mut Frontier<State>, s: State| {
-        let (f, _) = estimate(s.k, s.cells);
+        let cells = s.cells();
+        let (f, _) = estimate(s.k, cells);
         if f < due {
             let t = f64::from(s.k) * STEP_S;
-            let greedy = t + GREED * (to_go[0].at(s.cells.0) + to_go[1].at(s.cells.1));
+            let greedy = t + GREED * (to_go[0].at(cells.0) + to_go[1].at(cells.1));
             frontier.push(s, greedy, f);
         }
     };
@@ -251,24 +309,21 @@ pub(in crate::planner::shortcut) fn pair_detour(
                 margin,
             );
         if entered {
-            let s = State {
-                cells,
-                interval: interval as u32,
-                k: k + 1,
-                parent: Parent::Own(k),
-                checked_to: None,
-            };
-            push(&mut frontier, s);
+            push(
+                &mut frontier,
+                State::new(cells, interval, k + 1, Parent::Own(k)),
+            );
         }
     }
     let mut expanded = 0;
     while let Some(s) = frontier.pop() {
-        if let (Some(last), Parent::State(p)) = (s.checked_to, s.parent) {
-            let from = frontier.states[p as usize].cells;
-            if let Some(k) = (s.k..=last).find(|&k| move_clear(&mut robots, from, s.cells, k - 1)) {
+        let here = s.cells();
+        if let (Some(last), Parent::State(p)) = (s.checked_to(), s.parent()) {
+            let from = frontier.states[p as usize].cells();
+            if let Some(k) = (s.k..=last).find(|&k| move_clear(&mut robots, from, here, k - 1)) {
                 let checked = State {
                     k,
-                    checked_to: None,
+                    checked_to: u32::MAX,
                     ..s
                 };
                 push(&mut frontier, checked);
@@ -276,8 +331,8 @@ pub(in crate::planner::shortcut) fn pair_detour(
             continue;
         }
         let index = frontier.expand(s);
-        let runs = pair_of(&mut robots, s.cells);
-        if s.cells == ((0, 0), (0, 0)) && runs[s.interval as usize].1 == u32::MAX {
+        let runs = pair_of(&mut robots, here);
+        if here == ((0, 0), (0, 0)) && runs[s.interval as usize].1 == u32::MAX {
             return Some(paths_to(&robots, frontier.chain(index), d));
         }
         expanded += 1;
@@ -291,8 +346,8 @@ pub(in crate::planner::shortcut) fn pair_detour(
                     continue;
                 }
                 let cells = (
-                    (s.cells.0.0 + ml.0, s.cells.0.1 + ml.1),
-                    (s.cells.1.0 + mm.0, s.cells.1.1 + mm.1),
+                    (here.0.0 + ml.0, here.0.1 + ml.1),
+                    (here.1.0 + mm.0, here.1.1 + mm.1),
                 );
                 if !in_range(robots[0].angles(cells.0, d))
                     || !in_range(robots[1].angles(cells.1, d))
@@ -304,14 +359,8 @@ pub(in crate::planner::shortcut) fn pair_detour(
                     let k0 = (s.k + 1).max(first);
                     let k1 = last.min(until.saturating_add(1)).min(horizon);
                     if k0 <= k1 {
-                        let unchecked = State {
-                            cells,
-                            interval: interval as u32,
-                            k: k0,
-                            parent: Parent::State(index),
-                            checked_to: Some(k1),
-                        };
-                        push(&mut frontier, unchecked);
+                        let unchecked = State::new(cells, interval, k0, Parent::State(index));
+                        push(&mut frontier, unchecked.unchecked(k1));
                     }
                 }
             }
@@ -431,7 +480,7 @@ impl ToGo {
 }
 
 impl Entry for State {
-    type Key = ((Cell, Cell), u32);
+    type Key = ([i16; 4], u32);
     fn key(&self) -> Self::Key {
         (self.cells, self.interval)
     }
@@ -439,10 +488,14 @@ impl Entry for State {
         self.k
     }
     fn checked(&self) -> bool {
-        self.checked_to.is_none()
+        self.checked_to == u32::MAX
     }
     fn parent(&self) -> Parent {
-        self.parent
+        if self.parent & OWN == 0 {
+            Parent::State(self.parent)
+        } else {
+            Parent::Own(self.parent & !OWN)
+        }
     }
 }
 
@@ -527,7 +580,7 @@ fn paths_to(
     let leave = f64::from(left) * STEP_S;
     let path = |r: usize| {
         let one = &robots[r];
-        let cell = |s: &State| if r == 0 { s.cells.0 } else { s.cells.1 };
+        let cell = |s: &State| if r == 0 { s.cells().0 } else { s.cells().1 };
         let mut corners = corners(chain.iter().map(|s| (s.k, one.angles(cell(s), d))));
         // A robot that is in by the end stands there: its path ends when
         // it last moved.
