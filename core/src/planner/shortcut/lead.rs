@@ -32,9 +32,10 @@
 //! find its way then (bench seed 46: 36.75 s without, 23.35 s with).
 //!
 //! Where none of them leads either, on a large plane, the latest robot
-//! and a late neighbour in its way may **pass each other**: both robots'
-//! moves searched at once ([`detour::pair_detour`]), for the pairs in
-//! which either one's fastest path shuts the other out. Where no pair is
+//! and a neighbour in its way (the late ones first) may **pass each
+//! other**: both robots' moves searched at once
+//! ([`detour::pair_detour`]), for the pairs in which either one's fastest
+//! path shuts the other out. Where no pair is
 //! found, a pair may search blind to the rest of the robots in the
 //! latest robot's way (all of them, then each alone), and each of those
 //! it comes too close to makes room, as for a lead: on `hex:3000` seed 22
@@ -87,10 +88,10 @@ const STAGED_S: [f64; 4] = [1.0, 2.0, 3.0, 4.0];
 const STAGED_SEEN_S: [f64; 3] = [0.0, 12.0, 24.0];
 
 /// Where no lead is found, by the latest robot or by any robot in its
-/// way, the latest robot and a late neighbour in its way (arriving after
-/// [`DETOUR_FROM`] of its time) may **pass each other**
-/// ([`detour::pair_detour`]), on planes of this many working robots or
-/// more. On large planes the latest arrivals come in such
+/// way, the latest robot and a neighbour in its way (first those arriving
+/// after [`DETOUR_FROM`] of its time, then the others) may **pass each
+/// other** ([`detour::pair_detour`]), on planes of this many working
+/// robots or more. On large planes the latest arrivals come in such
 /// pairs, each one's fastest path blind to the other shutting the other
 /// out: `hex:5000` seed 0 took 47.5 s without and 43.25 s with it
 /// (`docs/algorithm.md`). On the bench it brought 4 of the first 40
@@ -141,11 +142,16 @@ impl Shortener<'_> {
         )
     }
 
-    /// Where no lead is found: robot `l` and one of the late robots of
-    /// `in_the_way` pass each other ([`PAIRS_FROM`]), the first pair
-    /// found, if all their changes arrive before `l` does now; failing
-    /// that, a pair blind to the rest of `in_the_way` (all of them, then
-    /// each alone), which then make room ([`Replan::pair`]).
+    /// Where no lead is found: robot `l` and one of `in_the_way` pass
+    /// each other ([`PAIRS_FROM`]), the first pair found, if all their
+    /// changes arrive before `l` does now; failing that, a pair blind to
+    /// the rest of `in_the_way` (all of them, then each alone), which then
+    /// make room ([`Replan::pair`]). The late robots of `in_the_way` are
+    /// tried first, then the others (on `hex:5000` seed 49 the latest
+    /// robot's fastest path met only a robot arriving at 32 s of 46 s, so
+    /// no pair was tried): with the others tried too, 20 of the 50 plans
+    /// of the 5000-robot suite ended sooner and one later, seed 44 41.25 s
+    /// -> 37.0 s (`docs/algorithm.md`).
     fn pass(
         &self,
         paths: &[RobotTrajectory],
@@ -160,16 +166,15 @@ impl Shortener<'_> {
         }
         let due = outcomes[l].arrival_s - MIN_GAIN_S;
         let waits = detour::Waits::default();
-        let late: Vec<usize> = in_the_way
+        let (mut partners, others): (Vec<usize>, Vec<usize>) = in_the_way
             .iter()
-            .copied()
-            .filter(|&m| outcomes[m].arrival_s >= DETOUR_FROM * outcomes[l].arrival_s)
-            .collect();
+            .partition(|&&m| outcomes[m].arrival_s >= DETOUR_FROM * outcomes[l].arrival_s);
+        partners.extend(others);
         let pair = |m: usize, ghosts: &[usize]| {
             Replan::new(self, paths, targets, due, &waits).pair(l, m, ghosts)
         };
-        late.iter().find_map(|&m| pair(m, &[])).or_else(|| {
-            late.iter().find_map(|&m| {
+        partners.iter().find_map(|&m| pair(m, &[])).or_else(|| {
+            partners.iter().find_map(|&m| {
                 let rest: Vec<usize> = in_the_way.iter().copied().filter(|&k| k != m).collect();
                 let each = rest.iter().map(|&k| vec![k]).filter(|_| rest.len() > 1);
                 std::iter::once(rest.clone())
