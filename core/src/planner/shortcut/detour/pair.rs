@@ -109,6 +109,15 @@ impl State {
         }
     }
 
+    /// The state with its move checked, taken at step `k`.
+    fn checked_at(self, k: u32) -> Self {
+        Self {
+            k,
+            checked_to: u32::MAX,
+            ..self
+        }
+    }
+
     fn cells(&self) -> (Cell, Cell) {
         let [a, b, c, e] = self.cells.map(i32::from);
         ((a, b), (c, e))
@@ -321,12 +330,7 @@ pub(in crate::planner::shortcut) fn pair_detour(
         if let (Some(last), Parent::State(p)) = (s.checked_to(), s.parent()) {
             let from = frontier.states[p as usize].cells();
             if let Some(k) = (s.k..=last).find(|&k| move_clear(&mut robots, from, here, k - 1)) {
-                let checked = State {
-                    k,
-                    checked_to: u32::MAX,
-                    ..s
-                };
-                push(&mut frontier, checked);
+                push(&mut frontier, s.checked_at(k));
             }
             continue;
         }
