@@ -70,12 +70,16 @@ struct State {
     k: u32,
     /// The index of the parent state, or [`OWN`] and the step left at.
     parent: u32,
-    /// The last step the move may be taken at, or `u32::MAX` once checked.
+    /// The last step the move may be taken at, or [`CHECKED`].
     checked_to: u32,
 }
 
 /// The flag of a first state's [`State::parent`].
 const OWN: u32 = 1 << 31;
+
+/// [`State::checked_to`] of a state whose move is checked (no step is
+/// this late: the search's horizon is far below).
+const CHECKED: u32 = u32::MAX;
 
 /// How far from its target (lattice steps of either joint) a robot's cell
 /// in a [`State`] may be: joint ranges over this many steps are searched
@@ -96,7 +100,7 @@ impl State {
                 }
                 Parent::Own(k) => OWN | k,
             },
-            checked_to: u32::MAX,
+            checked_to: CHECKED,
         }
     }
 
@@ -113,7 +117,7 @@ impl State {
     fn checked_at(self, k: u32) -> Self {
         Self {
             k,
-            checked_to: u32::MAX,
+            checked_to: CHECKED,
             ..self
         }
     }
@@ -124,7 +128,7 @@ impl State {
     }
 
     fn checked_to(&self) -> Option<u32> {
-        (self.checked_to != u32::MAX).then_some(self.checked_to)
+        (self.checked_to != CHECKED).then_some(self.checked_to)
     }
 }
 
@@ -492,7 +496,7 @@ impl Entry for State {
         self.k
     }
     fn checked(&self) -> bool {
-        self.checked_to == u32::MAX
+        self.checked_to == CHECKED
     }
     fn parent(&self) -> Parent {
         if self.parent & OWN == 0 {
