@@ -169,6 +169,20 @@ pub(in crate::planner::shortcut) fn pair_detour(
     {
         return None;
     }
+    // Each robot's moves in a pair are moves its own search takes with the
+    // other not there (the same lattice, safe intervals and checks, and
+    // the pair's bound prunes no less): where that search proves there is
+    // no way in by the due time, there is no pair. On the 1000-robot bench
+    // plan (seed 0) robot 612's own search proved so in under 10 ms, twice,
+    // where the pair search with robot 611 ran to its cap (1.3 s each).
+    // First, before the pair's own surroundings and times to go are
+    // worked out: each robot's search also proves there is none where its
+    // target is not free for good in time.
+    for (i, target) in [(l, target_l), (m, target_m)] {
+        if let Err(NoDetour::Barred { .. }) = detour(w, i, target, due, f64::INFINITY) {
+            return None;
+        }
+    }
     let horizon = (due / STEP_S).ceil() as u32 + 1;
     let go = |c: Cell| (f64::from(c.0.abs()) * d.0 / va).max(f64::from(c.1.abs()) * d.1 / vb);
     let in_range =
@@ -212,17 +226,6 @@ pub(in crate::planner::shortcut) fn pair_detour(
     }
     if f64::from(free_from) * STEP_S >= due {
         return None;
-    }
-    // Each robot's moves in a pair are moves its own search takes with the
-    // other not there (the same lattice, safe intervals and checks, and
-    // the pair's bound prunes no less): where that search proves there is
-    // no way in by the due time, there is no pair. On the 1000-robot bench
-    // plan (seed 0) robot 612's own search proved so in under 10 ms, twice,
-    // where the pair search with robot 611 ran to its cap (1.3 s each).
-    for (i, target) in [(l, target_l), (m, target_m)] {
-        if let Err(NoDetour::Barred { .. }) = detour(w, i, target, due, f64::INFINITY) {
-            return None;
-        }
     }
     let margin = w.margin_mm;
     let mut pairs: FxHashMap<(Cell, Cell), Runs> = FxHashMap::default();
