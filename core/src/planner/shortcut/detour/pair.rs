@@ -59,27 +59,39 @@ type Runs = Rc<[(u32, u32)]>;
 /// first state, the step both robots left their own paths at), and (for
 /// a state entered unchecked) the last step its move may be taken at.
 ///
-/// Packed into 24 bytes (40 as plain fields): nearly all of a pair
+/// Packed into 16 bytes (40 as plain fields, 24 packed before): nearly all of a pair
 /// search's memory is its open entries, up to 1.7 million of them in a
-/// search at its cap on the 1000-robot bench plan (seed 1).
+/// search at its cap on the 1000-robot bench plan (seed 1). The packing
+/// holds because a search's steps stay under [`MAX_STEPS`] (so do its
+/// intervals, each at least a step long) and it expands at most
+/// [`MAX_PAIR_EXPANSIONS`] states.
 #[derive(Clone, Copy)]
 struct State {
     /// Both robots' cells, each within [`CELL_REACH`] of its target.
     cells: [i16; 4],
-    interval: u32,
-    k: u32,
-    /// The index of the parent state, or [`OWN`] and the step left at.
-    parent: u32,
+    k: u16,
     /// The last step the move may be taken at, or [`CHECKED`].
-    checked_to: u32,
+    checked_to: u16,
+    /// The interval (the top [`INTERVAL_BITS`] bits), then the index of
+    /// the parent state or [`OWN`] and the step left at.
+    link: u32,
 }
 
-/// The flag of a first state's [`State::parent`].
-const OWN: u32 = 1 << 31;
+/// The bits of [`State::link`] that hold the interval.
+const INTERVAL_BITS: u32 = 12;
+
+/// The flag of a first state's parent in [`State::link`].
+const OWN: u32 = 1 << (31 - INTERVAL_BITS);
+
+/// The most steps a pair search looks ahead: a due time past this many
+/// lattice steps (half an hour) is searched by no pair.
+const MAX_STEPS: u32 = (1 << INTERVAL_BITS) - 2;
+
+const _: () = assert!(MAX_PAIR_EXPANSIONS < OWN as usize && MAX_STEPS < OWN);
 
 /// [`State::checked_to`] of a state whose move is checked (no step is
-/// this late: the search's horizon is far below).
-const CHECKED: u32 = u32::MAX;
+/// this late: [`MAX_STEPS`] is far below).
+const CHECKED: u16 = u16::MAX;
 
 /// How far from its target (lattice steps of either joint) a robot's cell
 /// in a [`State`] may be: joint ranges over this many steps are searched
@@ -88,19 +100,16 @@ const CELL_REACH: f64 = i16::MAX as f64 - 2.0;
 
 impl State {
     fn new(cells: (Cell, Cell), interval: usize, k: u32, parent: Parent) -> Self {
-        let ((a, b), (c, e)) = cells;
+        let parent = match parent {
+            Parent::State(p) => p,
+            Parent::Own(k) => OWN | k,
+        };
+        debug_assert!(interval < 1 << INTERVAL_BITS && k <= MAX_STEPS && parent < 2 * OWN);
         Self {
-            cells: [a, b, c, e].map(|x| x as i16),
-            interval: interval as u32,
-            k,
-            parent: match parent {
-                Parent::State(p) => {
-                    debug_assert!(p < OWN, "state {p} past the packed indices");
-                    p
-                }
-                Parent::Own(k) => OWN | k,
-            },
+            cells: packed(cells),
+            k: k as u16,
             checked_to: CHECKED,
+            link: (interval as u32) << (32 - INTERVAL_BITS) | parent,
         }
     }
 
@@ -108,7 +117,7 @@ impl State {
     /// latest.
     fn unchecked(self, last: u32) -> Self {
         Self {
-            checked_to: last,
+            checked_to: last as u16,
             ..self
         }
     }
@@ -116,7 +125,7 @@ impl State {
     /// The state with its move checked, taken at step `k`.
     fn checked_at(self, k: u32) -> Self {
         Self {
-            k,
+            k: k as u16,
             checked_to: CHECKED,
             ..self
         }
@@ -127,8 +136,12 @@ impl State {
         ((a, b), (c, e))
     }
 
+    fn interval(&self) -> usize {
+        (self.link >> (32 - INTERVAL_BITS)) as usize
+    }
+
     fn checked_to(&self) -> Option<u32> {
-        (self.checked_to != CHECKED).then_some(self.checked_to)
+        (self.checked_to != CHECKED).then_some(u32::from(self.checked_to))
     }
 }
 
@@ -183,6 +196,9 @@ pub(in crate::planner::shortcut) fn pair_detour(
             return None;
         }
     }
+    if due / STEP_S >= f64::from(MAX_STEPS - 1) {
+        return None;
+    }
     let horizon = (due / STEP_S).ceil() as u32 + 1;
     let go = |c: Cell| (f64::from(c.0.abs()) * d.0 / va).max(f64::from(c.1.abs()) * d.1 / vb);
     let in_range =
@@ -228,20 +244,22 @@ pub(in crate::planner::shortcut) fn pair_detour(
         return None;
     }
     let margin = w.margin_mm;
-    let mut pairs: FxHashMap<(Cell, Cell), Runs> = FxHashMap::default();
-    let mut pair_of = |robots: &mut [One; 2], cells: (Cell, Cell)| -> Runs {
-        if let Some(runs) = pairs.get(&cells) {
-            return runs.clone();
+    let mut pairs = PairRuns::default();
+    // Where in `pairs.runs` the runs of a pair of cells are.
+    let pair_of = |pairs: &mut PairRuns, robots: &mut [One; 2], cells: (Cell, Cell)| {
+        let key = packed(cells);
+        if let Some(&(first, len)) = pairs.at.get(&key) {
+            return first as usize..(first + len) as usize;
         }
         let (cl, rl) = cell_of(&mut robots[0], cells.0);
         let (cm, rm) = cell_of(&mut robots[1], cells.1);
-        let runs: Runs = if cl.clearance(&cm) < margin {
-            Rc::from([])
-        } else {
-            intersect(&rl, &rm).into()
-        };
-        pairs.insert(cells, runs.clone());
-        runs
+        let first = pairs.runs.len();
+        if cl.clearance(&cm) >= margin {
+            intersect(&rl, &rm, &mut pairs.runs);
+        }
+        let len = pairs.runs.len() - first;
+        pairs.at.insert(key, (first as u32, len as u32));
+        first..first + len
     };
     let estimate = |k: u32, cells: (Cell, Cell)| {
         let t = f64::from(k) * STEP_S;
@@ -251,9 +269,9 @@ pub(in crate::planner::shortcut) fn pair_detour(
     let mut frontier: Frontier<State> = Frontier::default();
     let push = |frontier: &mut Frontier<State>, s: State| {
         let cells = s.cells();
-        let (f, _) = estimate(s.k, cells);
+        let (f, _) = estimate(s.k(), cells);
         if f < due {
-            let t = f64::from(s.k) * STEP_S;
+            let t = f64::from(s.k()) * STEP_S;
             let greedy = t + GREED * (to_go[0].at(cells.0) + to_go[1].at(cells.1));
             frontier.push(s, greedy, f);
         }
@@ -295,8 +313,11 @@ pub(in crate::planner::shortcut) fn pair_detour(
         if !ok || estimate(k + 1, cells).0 >= due {
             continue;
         }
-        let runs = pair_of(&mut robots, cells);
-        let Some(interval) = runs.iter().position(|&(f, e)| f <= k + 1 && k < e) else {
+        let runs = pair_of(&mut pairs, &mut robots, cells);
+        let Some(interval) = pairs.runs[runs]
+            .iter()
+            .position(|&(f, e)| f <= k + 1 && k < e)
+        else {
             continue;
         };
         let froms = [robots[0].own.at(t), robots[1].own.at(t)];
@@ -336,21 +357,21 @@ pub(in crate::planner::shortcut) fn pair_detour(
         let here = s.cells();
         if let (Some(last), Parent::State(p)) = (s.checked_to(), s.parent()) {
             let from = frontier.states[p as usize].cells();
-            if let Some(k) = (s.k..=last).find(|&k| move_clear(&mut robots, from, here, k - 1)) {
+            if let Some(k) = (s.k()..=last).find(|&k| move_clear(&mut robots, from, here, k - 1)) {
                 push(&mut frontier, s.checked_at(k));
             }
             continue;
         }
         let index = frontier.expand(s);
-        let runs = pair_of(&mut robots, here);
-        if here == ((0, 0), (0, 0)) && runs[s.interval as usize].1 == u32::MAX {
+        let runs = pair_of(&mut pairs, &mut robots, here);
+        let until = pairs.runs[runs.start + s.interval()].1;
+        if here == ((0, 0), (0, 0)) && until == u32::MAX {
             return Some(paths_to(&robots, frontier.chain(index), d));
         }
         expanded += 1;
         if expanded > MAX_PAIR_EXPANSIONS {
             return None;
         }
-        let until = runs[s.interval as usize].1;
         for ml in MOVES {
             for mm in MOVES {
                 if ml == (0, 0) && mm == (0, 0) {
@@ -362,12 +383,13 @@ pub(in crate::planner::shortcut) fn pair_detour(
                 );
                 if !in_range(robots[0].angles(cells.0, d))
                     || !in_range(robots[1].angles(cells.1, d))
-                    || estimate(s.k + 1, cells).0 >= due
+                    || estimate(s.k() + 1, cells).0 >= due
                 {
                     continue;
                 }
-                for (interval, &(first, last)) in pair_of(&mut robots, cells).iter().enumerate() {
-                    let k0 = (s.k + 1).max(first);
+                let runs = pair_of(&mut pairs, &mut robots, cells);
+                for (interval, &(first, last)) in pairs.runs[runs].iter().enumerate() {
+                    let k0 = (s.k() + 1).max(first);
                     let k1 = last.min(until.saturating_add(1)).min(horizon);
                     if k0 <= k1 {
                         let unchecked = State::new(cells, interval, k0, Parent::State(index));
@@ -493,19 +515,20 @@ impl ToGo {
 impl Entry for State {
     type Key = ([i16; 4], u32);
     fn key(&self) -> Self::Key {
-        (self.cells, self.interval)
+        (self.cells, self.interval() as u32)
     }
     fn k(&self) -> u32 {
-        self.k
+        u32::from(self.k)
     }
     fn checked(&self) -> bool {
         self.checked_to == CHECKED
     }
     fn parent(&self) -> Parent {
-        if self.parent & OWN == 0 {
-            Parent::State(self.parent)
+        let parent = self.link & (2 * OWN - 1);
+        if parent & OWN == 0 {
+            Parent::State(parent)
         } else {
-            Parent::Own(self.parent & !OWN)
+            Parent::Own(parent & !OWN)
         }
     }
 }
@@ -523,9 +546,10 @@ const MOVES: [(i32, i32); 9] = [
     (-1, -1),
 ];
 
-/// The steps in both lists of runs (each run first to last step).
-fn intersect(a: &[(u32, u32)], b: &[(u32, u32)]) -> Vec<(u32, u32)> {
-    let mut out = Vec::new();
+/// The steps in both lists of runs (each run first to last step),
+/// appended to `out` in order.
+fn intersect(a: &[(u32, u32)], b: &[(u32, u32)], out: &mut Vec<(u32, u32)>) {
+    let first = out.len();
     for &(fa, la) in a {
         for &(fb, lb) in b {
             let (f, e) = (fa.max(fb), la.min(lb));
@@ -534,8 +558,26 @@ fn intersect(a: &[(u32, u32)], b: &[(u32, u32)]) -> Vec<(u32, u32)> {
             }
         }
     }
-    out.sort_unstable();
-    out
+    out[first..].sort_unstable();
+}
+
+/// Both robots' cells as a [`State`] holds them.
+fn packed(((a, b), (c, e)): (Cell, Cell)) -> [i16; 4] {
+    [a, b, c, e].map(|x| x as i16)
+}
+
+/// The pair's safe intervals by pair of cells, each worked out once: all
+/// in one list, a pair of cells keeping where its own are (first and
+/// how many). A search at its cap works out some 330,000 pairs of cells
+/// (`hex:1000` seed 1, counted in a build that printed it), and a shared
+/// slice for each held an allocation of its own besides its entry. With
+/// the 16-byte [`State`] (24 bytes before), the peak heap of planning
+/// `hex:1000` seeds 0 to 2 went from 90.15 to 59.49 MiB, the plans the
+/// same (`csa bench --sizes 1000`).
+#[derive(Default)]
+struct PairRuns {
+    at: FxHashMap<[i16; 4], (u32, u32)>,
+    runs: Vec<(u32, u32)>,
 }
 
 /// Whether robots `l` and `m`, each turning at a steady rate from the
@@ -592,7 +634,7 @@ fn paths_to(
     let path = |r: usize| {
         let one = &robots[r];
         let cell = |s: &State| if r == 0 { s.cells().0 } else { s.cells().1 };
-        let mut corners = corners(chain.iter().map(|s| (s.k, one.angles(cell(s), d))));
+        let mut corners = corners(chain.iter().map(|s| (s.k(), one.angles(cell(s), d))));
         // A robot that is in by the end stands there: its path ends when
         // it last moved.
         while corners.len() >= 2 && corners[corners.len() - 2].1 == corners[corners.len() - 1].1 {
@@ -691,14 +733,18 @@ mod tests {
 
     #[test]
     fn runs_intersect_step_by_step() {
+        let both = |a: &[(u32, u32)], b: &[(u32, u32)]| {
+            let mut out = vec![(0, 0)];
+            intersect(a, b, &mut out);
+            assert_eq!(out[0], (0, 0), "what was there before stays");
+            out[1..].to_vec()
+        };
         assert_eq!(
-            intersect(&[(0, 4), (8, u32::MAX)], &[(2, 10)]),
+            both(&[(0, 4), (8, u32::MAX)], &[(2, 10)]),
             [(2, 4), (8, 10)]
         );
-        assert!(intersect(&[(0, 1)], &[(2, 3)]).is_empty());
-        assert_eq!(
-            intersect(&[(5, u32::MAX)], &[(3, u32::MAX)]),
-            [(5, u32::MAX)]
-        );
+        assert!(both(&[(0, 1)], &[(2, 3)]).is_empty());
+        assert_eq!(both(&[(5, u32::MAX)], &[(3, u32::MAX)]), [(5, u32::MAX)]);
+        assert_eq!(both(&[(6, 9)], &[(0, 2), (5, 7), (9, 9)]), [(6, 7), (9, 9)]);
     }
 }
