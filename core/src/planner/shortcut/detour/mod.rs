@@ -373,10 +373,11 @@ impl<S: Entry> Frontier<S> {
     fn push(&mut self, s: S, f: f64, raw: f64) {
         let key = s.key();
         let seen = self.best.get(&key).copied();
-        if seen.is_none_or(|seen| s.k() < seen & !CLOSED) {
+        // An entry of a cell and interval already expanded would only be
+        // dropped when it comes first ([`Frontier::pop`]).
+        if seen.is_none_or(|seen| seen & CLOSED == 0 && s.k() < seen) {
             if s.checked() {
-                let closed = seen.map_or(0, |seen| seen & CLOSED);
-                self.best.insert(key, s.k() | closed);
+                self.best.insert(key, s.k());
             }
             self.open
                 .entry(place(f, raw, s.k()))
