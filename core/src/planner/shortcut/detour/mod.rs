@@ -177,7 +177,8 @@ pub(super) fn detour(
     let in_range =
         |a: JointAngles| g.alpha_range.contains(a.alpha) && g.beta_range.contains(a.beta);
     // Time at full speed from a cell to the target (s).
-    let go = |c: (i32, i32)| (f64::from(c.0.abs()) * da / va).max(f64::from(c.1.abs()) * db / vb);
+    // A lattice step of either joint takes a step's time at full speed.
+    let go = |c: (i32, i32)| f64::from(c.0.abs().max(c.1.abs())) * STEP_S;
     let start = own.at(0.0);
     let mut cells: FxHashMap<(i32, i32), Cell> = FxHashMap::default();
     let mut cell_of = |c: (i32, i32)| -> Cell {

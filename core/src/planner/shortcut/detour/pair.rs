@@ -200,7 +200,8 @@ pub(in crate::planner::shortcut) fn pair_detour(
         return None;
     }
     let horizon = (due / STEP_S).ceil() as u32 + 1;
-    let go = |c: Cell| (f64::from(c.0.abs()) * d.0 / va).max(f64::from(c.1.abs()) * d.1 / vb);
+    // A lattice step of either joint takes a step's time at full speed.
+    let go = |c: Cell| f64::from(c.0.abs().max(c.1.abs())) * STEP_S;
     let in_range =
         |a: JointAngles| g.alpha_range.contains(a.alpha) && g.beta_range.contains(a.beta);
     let mut robots = [(l, target_l), (m, target_m)].map(|(i, target)| One {
@@ -263,8 +264,9 @@ pub(in crate::planner::shortcut) fn pair_detour(
     };
     let estimate = |k: u32, cells: (Cell, Cell)| {
         let t = f64::from(k) * STEP_S;
-        let f = (t + go(cells.0).max(go(cells.1))).max(f64::from(free_from) * STEP_S);
-        (f, t + go(cells.0) + go(cells.1))
+        let (go_l, go_m) = (go(cells.0), go(cells.1));
+        let f = (t + go_l.max(go_m)).max(f64::from(free_from) * STEP_S);
+        (f, t + go_l + go_m)
     };
     let mut frontier: Frontier<State> = Frontier::default();
     let push = |frontier: &mut Frontier<State>, s: State| {
@@ -279,20 +281,29 @@ pub(in crate::planner::shortcut) fn pair_detour(
     // Whether both robots' moves over step k, from `from` to `to`, keep
     // the margin from everyone else and from each other.
     let move_clear = |robots: &mut [One; 2], from: (Cell, Cell), to: (Cell, Cell), k: u32| {
-        let ends = [(from.0, to.0), (from.1, to.1)];
-        let mut poses = [(JointAngles::FOLDED, JointAngles::FOLDED); 2];
-        let mut caps = Vec::with_capacity(4);
-        for (r, (a, b)) in ends.into_iter().enumerate() {
+        // Robot r's move from cell a to cell b, if it keeps the margin
+        // from everyone else: its poses and capsules at the two ends.
+        let mut one = |r: usize, (a, b): (Cell, Cell)| {
             let (ca, _) = cell_of(&mut robots[r], a);
             let (cb, _) = cell_of(&mut robots[r], b);
             let (pa, pb) = (robots[r].angles(a, d), robots[r].angles(b, d));
-            if !robots[r].around.step_clear_with((pa, &ca), (pb, &cb), k) {
-                return false;
-            }
-            poses[r] = (pa, pb);
-            caps.push((ca, cb));
-        }
-        between_clear(plane, (l, m), poses, (caps[0], caps[1]), k, margin)
+            let clear = robots[r].around.step_clear_with((pa, &ca), (pb, &cb), k);
+            clear.then_some(((pa, pb), (ca, cb)))
+        };
+        let Some((poses_l, caps_l)) = one(0, (from.0, to.0)) else {
+            return false;
+        };
+        let Some((poses_m, caps_m)) = one(1, (from.1, to.1)) else {
+            return false;
+        };
+        between_clear(
+            plane,
+            (l, m),
+            [poses_l, poses_m],
+            (caps_l, caps_m),
+            k,
+            margin,
+        )
     };
     // Both on their own paths up to step k, then each into the cell
     // nearest it.
@@ -372,19 +383,26 @@ pub(in crate::planner::shortcut) fn pair_detour(
         if expanded > MAX_PAIR_EXPANSIONS {
             return None;
         }
-        for ml in MOVES {
-            for mm in MOVES {
-                if ml == (0, 0) && mm == (0, 0) {
+        // Each robot's moves from here, to the cells within its joint
+        // ranges.
+        let moves = |r: usize, from: Cell| {
+            MOVES.map(|(sa, sb)| {
+                let c = (from.0 + sa, from.1 + sb);
+                in_range(robots[r].angles(c, d)).then_some(c)
+            })
+        };
+        let (moves_l, moves_m) = (moves(0, here.0), moves(1, here.1));
+        for (a, cl) in moves_l.into_iter().enumerate() {
+            for (b, cm) in moves_m.into_iter().enumerate() {
+                // The first move of each is to stay.
+                if a == 0 && b == 0 {
                     continue;
                 }
-                let cells = (
-                    (here.0.0 + ml.0, here.0.1 + ml.1),
-                    (here.1.0 + mm.0, here.1.1 + mm.1),
-                );
-                if !in_range(robots[0].angles(cells.0, d))
-                    || !in_range(robots[1].angles(cells.1, d))
-                    || estimate(s.k() + 1, cells).0 >= due
-                {
+                let (Some(cl), Some(cm)) = (cl, cm) else {
+                    continue;
+                };
+                let cells = (cl, cm);
+                if estimate(s.k() + 1, cells).0 >= due {
                     continue;
                 }
                 let runs = pair_of(&mut pairs, &mut robots, cells);
