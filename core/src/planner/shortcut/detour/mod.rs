@@ -370,7 +370,7 @@ impl<S: Entry> Default for Frontier<S> {
 impl<S: Entry> Frontier<S> {
     /// Adds `s` with its estimate `f` and the estimate before it was
     /// raised to when the target is free (s), unless its cell and interval
-    /// are already reached as early by a checked state.
+    /// are already reached as early by a checked state, or expanded.
     fn push(&mut self, s: S, f: f64, raw: f64) {
         let key = s.key();
         let seen = self.best.get(&key).copied();

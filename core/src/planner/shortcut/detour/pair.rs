@@ -59,9 +59,9 @@ type Runs = Rc<[(u32, u32)]>;
 /// first state, the step both robots left their own paths at), and (for
 /// a state entered unchecked) the last step its move may be taken at.
 ///
-/// Packed into 16 bytes (40 as plain fields, 24 packed before): nearly all of a pair
-/// search's memory is its open entries, up to 1.7 million of them in a
-/// search at its cap on the 1000-robot bench plan (seed 1). The packing
+/// Packed into 16 bytes (40 as plain fields, 24 as packed before): most
+/// of a pair search's memory is its open entries, 1,019,888 of them at
+/// the cap of a search on the 1000-robot bench plan (seed 1). The packing
 /// holds because a search's steps stay under [`MAX_STEPS`] (so do its
 /// intervals, each at least a step long) and it expands at most
 /// [`MAX_PAIR_EXPANSIONS`] states.
@@ -84,7 +84,7 @@ const INTERVAL_BITS: u32 = 12;
 const OWN: u32 = 1 << (31 - INTERVAL_BITS);
 
 /// The most steps a pair search looks ahead: a due time past this many
-/// lattice steps (half an hour) is searched by no pair.
+/// lattice steps (over half an hour) is searched by no pair.
 const MAX_STEPS: u32 = (1 << INTERVAL_BITS) - 2;
 
 const _: () = assert!(MAX_PAIR_EXPANSIONS < OWN as usize && MAX_STEPS < OWN);
