@@ -177,8 +177,10 @@ pub(in crate::planner::shortcut) fn pair_detour(
     let g = &plane.geometry;
     let (va, vb) = (g.alpha_speed_dps, g.beta_speed_dps);
     let d = (va * STEP_S, vb * STEP_S);
+    // What a packed [`State`] holds.
     if g.alpha_range.max_deg - g.alpha_range.min_deg > CELL_REACH * d.0
         || g.beta_range.max_deg - g.beta_range.min_deg > CELL_REACH * d.1
+        || due / STEP_S >= f64::from(MAX_STEPS - 1)
     {
         return None;
     }
@@ -195,9 +197,6 @@ pub(in crate::planner::shortcut) fn pair_detour(
         if let Err(NoDetour::Barred { .. }) = detour(w, i, target, due, f64::INFINITY) {
             return None;
         }
-    }
-    if due / STEP_S >= f64::from(MAX_STEPS - 1) {
-        return None;
     }
     let horizon = (due / STEP_S).ceil() as u32 + 1;
     // A lattice step of either joint takes a step's time at full speed.
