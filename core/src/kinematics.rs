@@ -6,6 +6,8 @@
 //! unit vector at an angle and `R` the rotation. For the paper's bench
 //! `f = (l2, 0)` and this is eq. 1 exactly.
 
+use std::cell::Cell;
+
 use glam::{DMat2, DVec2};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -76,7 +78,52 @@ pub struct Pose {
     pub segment: Segment,
 }
 
+/// The unit vector at `deg` degrees from the x axis.
+///
+/// Remembered by the angle's bits, the last one per slot of a small
+/// direct-mapped table (hand-written: a memo of a few lines, where a
+/// caching crate would bring locks or allocation into the core): the
+/// searches and checks ask for the same angles over and over (lattice
+/// cells, a neighbour standing still, the same sample times), and two
+/// sines and cosines were an eighth of a plan's instructions. Hits are
+/// the bits [`unit_of`] gives, so plans do not change. 62 % of the calls
+/// hit on the bench (`valgrind --tool=cachegrind csa experiment bench19
+/// --trials 10 --threads 1`: 10.68e9 -> 10.03e9 instructions; `csa plan
+/// --layout hex:1000 --seed 2 --revisions 0`: 63.16e9 -> 59.73e9).
 pub(crate) fn unit(deg: f64) -> DVec2 {
+    let bits = deg.to_bits();
+    // Fibonacci hashing: the top bits of the product mix every bit of
+    // the angle, whose low mantissa bits alone are poorly spread.
+    let slot = (bits.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> (64 - UNIT_SLOT_BITS)) as usize;
+    UNITS.with(|units| {
+        let (key, v) = units[slot].get();
+        if key == bits {
+            return v;
+        }
+        let v = unit_of(deg);
+        units[slot].set((bits, v));
+        v
+    })
+}
+
+/// The table holds 2^this slots: 4096 of 24 bytes, within a core's L2
+/// cache. 16384 and 65536 slots took 0.7 % and 1.4 % fewer instructions
+/// on the bench, for four and sixteen times the room.
+const UNIT_SLOT_BITS: u32 = 12;
+
+/// An empty slot: the angle 0 (bits 0) with its unit vector, which
+/// [`unit_of`] gives exactly, so no slot ever answers wrongly.
+const UNIT_AT_ZERO: (u64, DVec2) = (0, DVec2::new(1.0, 0.0));
+
+thread_local! {
+    /// Per thread, so the core needs no locks (the CLI plans scenarios on
+    /// several threads at once).
+    static UNITS: [Cell<(u64, DVec2)>; 1 << UNIT_SLOT_BITS] =
+        const { [const { Cell::new(UNIT_AT_ZERO) }; 1 << UNIT_SLOT_BITS] };
+}
+
+/// [`unit`] worked out.
+fn unit_of(deg: f64) -> DVec2 {
     // libm rather than the platform's: the same bits natively and in Wasm,
     // so that a seed gives the same plan everywhere. `sincos` shares one
     // argument reduction between the two, with the same kernels as `sin`
@@ -228,6 +275,24 @@ mod tests {
     use wasm_bindgen_test::wasm_bindgen_test as test;
 
     use super::*;
+
+    /// Remembered or worked out, a unit vector has the same bits, for
+    /// angles that share a slot and for the angle the empty slots hold.
+    #[test]
+    fn remembered_unit_vectors_are_the_ones_worked_out() {
+        let bits = |v: DVec2| (v.x.to_bits(), v.y.to_bits());
+        assert_eq!(bits(unit_of(0.0)), bits(UNIT_AT_ZERO.1));
+        let angles: Vec<f64> = (0..20_000)
+            .map(|k| -370.0 + f64::from(k) * 0.037)
+            .chain([0.0, -0.0, 90.0, 180.0, 359.999_999])
+            .collect();
+        for _ in 0..2 {
+            for &deg in &angles {
+                assert_eq!(bits(unit(deg)), bits(unit_of(deg)), "{deg} degrees");
+            }
+        }
+        assert!(unit(f64::NAN).x.is_nan());
+    }
 
     #[test]
     fn folded_fibre_sits_at_the_inner_radius() {
