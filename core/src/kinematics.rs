@@ -86,10 +86,11 @@ pub struct Pose {
 /// searches and checks ask for the same angles over and over (lattice
 /// cells, a neighbour standing still, the same sample times), and two
 /// sines and cosines were an eighth of a plan's instructions. Hits are
-/// the bits [`unit_of`] gives, so plans do not change. 62 % of the calls
-/// hit on the bench (`valgrind --tool=cachegrind csa experiment bench19
-/// --trials 10 --threads 1`: 10.68e9 -> 10.03e9 instructions; `csa plan
-/// --layout hex:1000 --seed 2 --revisions 0`: 63.16e9 -> 59.73e9).
+/// the bits [`unit_of`] gives, so plans do not change. On the bench
+/// about 62 % of the calls hit, by `sincos`'s instructions (`valgrind
+/// --tool=cachegrind csa experiment bench19 --trials 10 --threads 1`:
+/// 10.68e9 -> 10.03e9 instructions in all; `csa plan --layout hex:1000
+/// --seed 2 --revisions 0`: 63.16e9 -> 59.73e9).
 pub(crate) fn unit(deg: f64) -> DVec2 {
     let bits = deg.to_bits();
     // Fibonacci hashing: the top bits of the product mix every bit of
