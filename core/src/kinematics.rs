@@ -123,7 +123,7 @@ thread_local! {
         const { [const { Cell::new(UNIT_AT_ZERO) }; 1 << UNIT_SLOT_BITS] };
 }
 
-/// [`unit`] worked out.
+/// [`unit()`] worked out.
 fn unit_of(deg: f64) -> DVec2 {
     // libm rather than the platform's: the same bits natively and in Wasm,
     // so that a seed gives the same plan everywhere. `sincos` shares one
