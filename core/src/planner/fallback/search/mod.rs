@@ -9,9 +9,7 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
-use std::cell::{Cell, RefCell};
-
-use glam::DVec2;
+use std::cell::Cell;
 
 use crate::collision::Capsule;
 use crate::focal_plane::FocalPlane;
@@ -216,34 +214,13 @@ fn search_grid(
         .iter()
         .map(|&f| plane.fiducials[f].circle)
         .collect();
-    // The unit vectors of the first arm and of the second (alpha + beta)
-    // by half-cell offset from the start (cells and block centres), each
-    // computed once: most cells are evaluated once anyway, but their
-    // sines and cosines were a seventh of the planning time.
-    let first_units = RefCell::new(vec![DVec2::NAN; 2 * wa + 1]);
-    let second_units = RefCell::new(vec![DVec2::NAN; 2 * (wa + wb) + 1]);
-    let unit_at = |table: &RefCell<Vec<DVec2>>, k: usize, deg: f64| {
-        let mut t = table.borrow_mut();
-        if t[k].x.is_nan() {
-            t[k] = unit(deg);
-        }
-        t[k]
-    };
     let base = plane.robots[i].base;
     // The capsule at offsets (ka, kb) from the start, whole or half cells.
     let capsule_at = |ka: f64, kb: f64| Capsule {
         segment: g.segment_of(
             base,
-            unit_at(
-                &first_units,
-                (2.0 * (ka - a_lo as f64)) as usize,
-                from.alpha + ka * GRID_DEG,
-            ),
-            unit_at(
-                &second_units,
-                (2.0 * (ka + kb - (a_lo + b_lo) as f64)) as usize,
-                from.alpha + from.beta + (ka + kb) * GRID_DEG,
-            ),
+            unit(from.alpha + ka * GRID_DEG),
+            unit(from.alpha + from.beta + (ka + kb) * GRID_DEG),
         ),
         radius_mm: g.collision_buffer_mm,
     };

@@ -50,6 +50,13 @@ pub(super) use waits::Waits;
 /// same coordination for less than half the planning time.
 const STEP_S: f64 = 0.5;
 
+/// Time at full speed from a lattice cell (steps from the target in
+/// alpha and beta) to the target (s): a lattice step of either joint
+/// takes a step's time at full speed.
+fn time_to_go(c: (i32, i32)) -> f64 {
+    f64::from(c.0.abs().max(c.1.abs())) * STEP_S
+}
+
 /// The most states a search expands before it gives up: a guard (on 100
 /// bench scenarios no search reached it: the plans are the same with a
 /// limit of three million).
@@ -176,9 +183,7 @@ pub(super) fn detour(
     };
     let in_range =
         |a: JointAngles| g.alpha_range.contains(a.alpha) && g.beta_range.contains(a.beta);
-    // Time at full speed from a cell to the target (s).
-    // A lattice step of either joint takes a step's time at full speed.
-    let go = |c: (i32, i32)| f64::from(c.0.abs().max(c.1.abs())) * STEP_S;
+    let go = time_to_go;
     let start = own.at(0.0);
     let mut cells: FxHashMap<(i32, i32), Cell> = FxHashMap::default();
     let mut cell_of = |c: (i32, i32)| -> Cell {

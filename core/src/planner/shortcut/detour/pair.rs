@@ -20,7 +20,9 @@ use crate::robot::JointAngles;
 use crate::trajectory::RobotTrajectory;
 
 use super::around::{Around, Standing};
-use super::{Entry, Frontier, NoDetour, Others, Parent, STEP_S, corners, detour, joined};
+use super::{
+    Entry, Frontier, NoDetour, Others, Parent, STEP_S, corners, detour, joined, time_to_go,
+};
 
 /// The most states a pair search expands before it gives up: a pair's
 /// states are cells of both robots, and where the two cannot pass the
@@ -199,8 +201,7 @@ pub(in crate::planner::shortcut) fn pair_detour(
         }
     }
     let horizon = (due / STEP_S).ceil() as u32 + 1;
-    // A lattice step of either joint takes a step's time at full speed.
-    let go = |c: Cell| f64::from(c.0.abs().max(c.1.abs())) * STEP_S;
+    let go = time_to_go;
     let in_range =
         |a: JointAngles| g.alpha_range.contains(a.alpha) && g.beta_range.contains(a.beta);
     let mut robots = [(l, target_l), (m, target_m)].map(|(i, target)| One {
@@ -562,6 +563,9 @@ const MOVES: [(i32, i32); 9] = [
     (-1, 1),
     (-1, -1),
 ];
+
+// The expansion takes the first move of each robot as staying.
+const _: () = assert!(MOVES[0].0 == 0 && MOVES[0].1 == 0);
 
 /// The steps in both lists of runs (each run first to last step),
 /// appended to `out` in order.
