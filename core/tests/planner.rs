@@ -405,9 +405,29 @@ fn same_seed_same_plan_everywhere() {
 
 const EXPECTED_HEX7_SEED_8: u64 = 0xabbc_071f_5a5a_c028;
 
-/// Straight finishes only shorten: on bench scenarios every robot arrives
-/// no later than without them, the plan still verifies, and the bench's
-/// seed 5 (its fallback folds robots whose way is clear by then) gains.
+/// A plan the coarse lattice's shortening leaves late is shortened again
+/// on the fine lattice, and the sooner plan kept, on planes of at least
+/// `fine_shortening_from` robots: bench seed 1 ends at 30.98 s on the
+/// coarse lattice alone (1.30 times its lower bound of 23.89 s, the
+/// default on a plane of 19), 24.23 s with the fine one too.
+#[test]
+fn a_late_plan_is_shortened_again_on_the_fine_lattice() {
+    let coarse = bench_plan(1, &CapfParams::default());
+    let params = CapfParams {
+        fine_shortening_from: 0,
+        ..CapfParams::default()
+    };
+    let both = bench_plan(1, &params);
+    for p in [&coarse, &both] {
+        assert!(p.outcome.complete && p.verification.ok);
+    }
+    let (c, b) = (
+        coarse.outcome.coordination_time_s,
+        both.outcome.coordination_time_s,
+    );
+    assert!(c > 30.0 && b < 25.0, "{c} s, {b} s");
+}
+
 #[test]
 fn the_robot_folding_across_is_the_one_least_in_the_way() {
     // Bench seed 0: where nobody is free to retract from the targets, the
@@ -424,8 +444,13 @@ fn the_robot_folding_across_is_the_one_least_in_the_way() {
     );
 }
 
+/// The shortening only shortens: on bench scenarios the plan ends no
+/// later than without it and every robot arrives by the time it ended
+/// (a robot making room for a lead may come later than it did, but
+/// before the leader did), the plan still verifies, and the bench's seeds
+/// 1 and 5 (their fallback folds robots whose way is clear by then) gain.
 #[test]
-fn straight_finishes_never_delay_a_robot_and_keep_plans_safe() {
+fn shortening_never_delays_the_plan_and_keeps_it_safe() {
     let without = CapfParams {
         straight_finish: false,
         ..CapfParams::default()
@@ -438,12 +463,10 @@ fn straight_finishes_never_delay_a_robot_and_keep_plans_safe() {
         );
         assert!(a.outcome.complete && b.outcome.complete, "seed {seed}");
         assert!(b.verification.ok);
-        for (x, y) in a.outcome.robots.iter().zip(&b.outcome.robots) {
-            assert!(
-                y.arrival_s <= x.arrival_s + 1e-9,
-                "seed {seed} robot {}",
-                x.robot
-            );
+        let ended = a.outcome.coordination_time_s;
+        assert!(b.outcome.coordination_time_s <= ended + 1e-9, "seed {seed}");
+        for y in &b.outcome.robots {
+            assert!(y.arrival_s <= ended + 1e-9, "seed {seed} robot {}", y.robot);
         }
         gained += a.outcome.coordination_time_s - b.outcome.coordination_time_s;
         println!(

@@ -162,6 +162,7 @@ pub fn plan(
             &targets,
             params.hold_margin_mm * 0.2,
             params.time_step_s,
+            params.fine_shortening_from,
         );
     }
     // Path length and oscillations (joint-velocity reversals) of the final

@@ -67,6 +67,12 @@ pub struct CapfParams {
     /// made it). Only with the fallback: without it the plan is the
     /// field's alone.
     pub straight_finish: bool,
+    /// On planes of at least this many working robots, a plan that the
+    /// shortening leaves later than 1.2 times its kinematic lower bound
+    /// (or with a robot short) is shortened a second time, on a lattice
+    /// twice as fine, and the sooner of the two kept (beyond the paper:
+    /// planning takes up to twice as long there). 0 for every plane.
+    pub fine_shortening_from: usize,
 }
 
 impl Default for CapfParams {
@@ -88,6 +94,7 @@ impl Default for CapfParams {
             fallback: true,
             fallback_from_start: true,
             straight_finish: true,
+            fine_shortening_from: 900,
         }
     }
 }

@@ -317,6 +317,7 @@ impl<'s, 'p> Replan<'s, 'p> {
             ghosts,
             ghosts_seen_s: seen_s,
             waits: Some(self.waits),
+            lattice_s: self.s.lattice_s,
         };
         detour::detour(&others, i, goal, self.due, leave_by)
             .ok()
@@ -564,6 +565,7 @@ impl<'s, 'p> Replan<'s, 'p> {
             ghosts: &unseen,
             ghosts_seen_s: 0.0,
             waits: None,
+            lattice_s: self.s.lattice_s,
         };
         let (path_l, path_m) = detour::pair_detour(
             &others,

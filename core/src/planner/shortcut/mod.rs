@@ -13,7 +13,10 @@
 //! may take a **detour in space and time** ([`detour`]): its fastest path
 //! through joint space and time with everyone else on their paths. Where
 //! even that finds nothing sooner, the latest robot may **lead**
-//! ([`lead`]): its neighbours make room for it.
+//! ([`lead`]): its neighbours make room for it. On a large plane a plan
+//! still late after all that is shortened a second time, from the same
+//! paths, on a lattice twice as fine, and the sooner plan kept
+//! ([`FINE_ABOVE`]).
 //!
 //! Why: the fallback's robots fold, turn and deploy in waves, and the
 //! field's detours and holds add time; a robot whose way is clear by the
@@ -31,7 +34,7 @@ mod detour;
 mod finish;
 mod lead;
 
-use detour::NoDetour;
+use detour::{FINE_STEP_S, NoDetour, STEP_S};
 
 use super::RobotOutcome;
 
@@ -83,11 +86,31 @@ const TIME_EPS_S: f64 = 1e-3;
 /// verifier's own sampling step.
 const MIN_STEP_MM: f64 = 0.05;
 
+/// On a plane of enough working robots
+/// (`CapfParams::fine_shortening_from`), a plan whose latest arrival is
+/// later than this many times its kinematic lower bound after the
+/// shortening on the coarse lattice (or that leaves a robot short) is
+/// shortened a second time from the same paths on the fine lattice
+/// ([`FINE_STEP_S`]), and the better of the two kept. The shortening is a
+/// chain of best responses, each taken on the paths the ones before
+/// left, and a different lattice takes a different chain: on the
+/// 5000-robot suite the fine lattice alone ended 14 of 37 plans sooner
+/// and 20 later, some by 10 s either way, while the better of the two
+/// ended 19 of 50 sooner and none later (`docs/algorithm.md`). On the
+/// bench it brought 131 of 1000 plans in sooner (mean ratio 1.126 ->
+/// 1.111, within 1.3 either way), but each plan it ran on took five to
+/// nine times the instructions, so small planes go without by default:
+/// the console plans in the browser.
+const FINE_ABOVE: f64 = 1.2;
+
 /// Shortens the robots' paths in place, keeping `margin_mm` (mm) to
 /// everything around them: waits pulled in and straight finishes, on a
-/// grid of `step_s` (s), and detours for the last to arrive. Updates each robot's arrival (and brings in a
-/// robot that had not arrived, if its finish reaches the target). Returns
-/// how many changes were taken.
+/// grid of `step_s` (s), and detours for the last to arrive, on the
+/// coarse lattice and, where that leaves the plan of a plane of
+/// `fine_from` working robots or more late ([`FINE_ABOVE`]), on the fine
+/// one too. Updates each robot's arrival (and brings in a robot that had
+/// not arrived, if its finish reaches the target). Returns how many
+/// changes the shortening kept took.
 pub(super) fn shorten(
     plane: &FocalPlane,
     paths: &mut [RobotTrajectory],
@@ -95,12 +118,67 @@ pub(super) fn shorten(
     targets: &[JointAngles],
     margin_mm: f64,
     step_s: f64,
+    fine_from: usize,
+) -> usize {
+    let g = &plane.geometry;
+    let bound = paths
+        .iter()
+        .zip(targets)
+        .map(|(p, &t)| g.move_time_s(p.at(0.0), t))
+        .fold(0.0, f64::max);
+    let working = plane.robots.iter().filter(|r| r.enabled).count();
+    // What the second shortening starts from, on a plane that may have one.
+    let unshortened = (working >= fine_from).then(|| (paths.to_vec(), outcomes.to_vec()));
+    let on = |paths: &mut [RobotTrajectory], outcomes: &mut [RobotOutcome], lattice_s| {
+        shorten_on(
+            plane,
+            paths,
+            outcomes,
+            targets,
+            (margin_mm, step_s),
+            lattice_s,
+        )
+    };
+    let taken = on(paths, outcomes, STEP_S);
+    let coarse = standing(outcomes);
+    let late = coarse.0 < outcomes.len() || coarse.1 > FINE_ABOVE * bound;
+    let Some((mut fine_paths, mut fine_outcomes)) = unshortened.filter(|_| late) else {
+        return taken;
+    };
+    let fine_taken = on(&mut fine_paths, &mut fine_outcomes, FINE_STEP_S);
+    let fine = standing(&fine_outcomes);
+    if fine.0 > coarse.0 || (fine.0 == coarse.0 && fine.1 < coarse.1) {
+        paths.clone_from_slice(&fine_paths);
+        outcomes.clone_from_slice(&fine_outcomes);
+        return fine_taken;
+    }
+    taken
+}
+
+/// How many robots arrive, and the latest arrival among them (s).
+fn standing(outcomes: &[RobotOutcome]) -> (usize, f64) {
+    outcomes
+        .iter()
+        .filter(|o| o.arrived)
+        .fold((0, 0.0), |(n, latest), o| (n + 1, o.arrival_s.max(latest)))
+}
+
+/// [`shorten`] on the lattice of `lattice_s` (s), keeping `margin_mm`
+/// (mm), on a grid of `step_s` (s).
+fn shorten_on(
+    plane: &FocalPlane,
+    paths: &mut [RobotTrajectory],
+    outcomes: &mut [RobotOutcome],
+    targets: &[JointAngles],
+    (margin_mm, step_s): (f64, f64),
+    lattice_s: f64,
 ) -> usize {
     let mut s = Shortener {
         plane,
         speed: paths.iter().map(|p| speed_of(plane, p)).collect(),
         margin_mm,
         step_s,
+        lattice_s,
         blocker: Cell::new(None),
         barring: RefCell::default(),
     };
@@ -315,6 +393,8 @@ struct Shortener<'p> {
     speed: Vec<f64>,
     margin_mm: f64,
     step_s: f64,
+    /// The detour lattice's time step (s): [`STEP_S`] or [`FINE_STEP_S`].
+    lattice_s: f64,
     /// The robot that barred the last change checked, and the time (s)
     /// it was first seen too close.
     blocker: Cell<Option<(usize, f64)>>,
@@ -345,6 +425,7 @@ impl Shortener<'_> {
             ghosts: &[],
             ghosts_seen_s: 0.0,
             waits: None,
+            lattice_s: self.lattice_s,
         };
         let (path, leave) = detour::detour(&others, i, target, due - MIN_GAIN_S, f64::INFINITY)?;
         let arrival = path.end_s();
@@ -462,6 +543,7 @@ mod tests {
             speed: paths.iter().map(|p| speed_of(plane, p)).collect(),
             margin_mm: MARGIN_MM,
             step_s: 0.25,
+            lattice_s: STEP_S,
             blocker: Cell::new(None),
             barring: RefCell::default(),
         }
@@ -500,7 +582,15 @@ mod tests {
         let mut outcomes: Vec<RobotOutcome> = paths.iter().map(arrived).collect();
         let before = outcomes[0].arrival_s;
         let targets = [target, JointAngles::FOLDED];
-        let taken = shorten(&plane, &mut paths, &mut outcomes, &targets, MARGIN_MM, 0.25);
+        let taken = shorten(
+            &plane,
+            &mut paths,
+            &mut outcomes,
+            &targets,
+            MARGIN_MM,
+            0.25,
+            900,
+        );
         assert!(taken >= 1);
         let straight = (60.0 / g.alpha_speed_dps).max(180.0 / g.beta_speed_dps);
         assert!(before > straight + 20.0, "{before} s");

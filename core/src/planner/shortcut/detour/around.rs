@@ -13,7 +13,7 @@ use crate::robot::JointAngles;
 use crate::trajectory::JointPath;
 
 use super::super::MIN_STEP_MM;
-use super::{Others, STEP_S};
+use super::Others;
 
 /// A neighbour's capsule at a step, with its axis' midpoint and half
 /// length for a quick bound: two capsules whose midpoints are farther
@@ -132,7 +132,7 @@ impl<'a> Around<'a> {
             .iter()
             .map(|n| {
                 if w.ghosts.contains(n) {
-                    (w.ghosts_seen_s / STEP_S).ceil() as u32
+                    (w.ghosts_seen_s / w.lattice_s).ceil() as u32
                 } else {
                     u32::MAX
                 }
@@ -146,10 +146,11 @@ impl<'a> Around<'a> {
         });
         let moving_until: Vec<f64> = nbrs.iter().map(|&n| w.paths[n].end_s()).collect();
         let last_end = moving_until.iter().copied().fold(0.0, f64::max);
-        let steps = ((last_end / STEP_S).ceil() as u32).max(horizon) + 1;
+        let step = w.lattice_s;
+        let steps = ((last_end / step).ceil() as u32).max(horizon) + 1;
         let stand: Vec<Standing> = (0..=steps)
             .flat_map(|k| {
-                let t = f64::from(k) * STEP_S;
+                let t = f64::from(k) * step;
                 nbrs.iter()
                     .map(move |&n| Standing::of(plane.capsule(n, w.paths[n].at(t))))
             })
@@ -178,8 +179,8 @@ impl<'a> Around<'a> {
             .map(|&n| {
                 let p = &w.paths[n];
                 [
-                    turned_per_step(&p.alpha, steps),
-                    turned_per_step(&p.beta, steps),
+                    turned_per_step(&p.alpha, steps, step),
+                    turned_per_step(&p.beta, steps, step),
                 ]
             })
             .collect();
@@ -244,11 +245,12 @@ impl<'a> Around<'a> {
         horizon: u32,
     ) -> (Standing, Rc<[(u32, u32)]>) {
         let g = &self.w.plane.geometry;
-        let from = (g.move_time_s(start, a) / STEP_S - 1e-9).floor().max(0.0) as u32;
+        let step = self.w.lattice_s;
+        let from = (g.move_time_s(start, a) / step - 1e-9).floor().max(0.0) as u32;
         let last = if at_target {
             self.steps
         } else {
-            horizon.min(((due - go_s) / STEP_S).ceil().max(0.0) as u32 + 1)
+            horizon.min(((due - go_s) / step).ceil().max(0.0) as u32 + 1)
         };
         let standing = self.capsule(a);
         let runs = self.intervals(a, &standing, from, last);
@@ -269,7 +271,7 @@ impl<'a> Around<'a> {
         k: u32,
     ) -> bool {
         let v_me = if from.0 != to.0 { self.v_i } else { 0.0 };
-        let keep = self.w.margin_mm + v_me * STEP_S / 2.0;
+        let keep = self.w.margin_mm + v_me * self.w.lattice_s / 2.0;
         self.fiducials.iter().all(|f| {
             from.1.capsule.clearance_to_circle(f) >= keep
                 && to.1.capsule.clearance_to_circle(f) >= keep
@@ -355,8 +357,9 @@ impl<'a> Around<'a> {
         let n = self.nbrs[j];
         let moving = from != to;
         let v_me = if moving { self.v_i } else { 0.0 };
-        let t0 = f64::from(k) * STEP_S;
-        let t1 = t0 + STEP_S;
+        let step = w.lattice_s;
+        let t0 = f64::from(k) * step;
+        let t1 = t0 + step;
         let (mine, their_travel, need) = self.motion(from, to, k, j);
         let (n0, n1) = (&self.at(k)[j], &self.at(k + 1)[j]);
         let (e0, e1) = (
@@ -383,7 +386,7 @@ impl<'a> Around<'a> {
         let n_start = bits(w.paths[n].at(t0));
         let clearance = |t: f64| {
             let mine = if moving {
-                let s = ((t - t0) / STEP_S).clamp(0.0, 1.0);
+                let s = ((t - t0) / step).clamp(0.0, 1.0);
                 plane.capsule(
                     i,
                     JointAngles::new(
@@ -404,8 +407,7 @@ impl<'a> Around<'a> {
         };
         // Robot i turns at a steady rate over the step, the neighbour
         // within its travel and its speed.
-        let moved =
-            |a: f64, b: f64| mine * (b - a) / STEP_S + their_travel.min(w.speed[n] * (b - a));
+        let moved = |a: f64, b: f64| mine * (b - a) / step + their_travel.min(w.speed[n] * (b - a));
         proven_clear(
             (t0, e0),
             (t1, e1),
@@ -508,7 +510,7 @@ impl<'a> Around<'a> {
     /// What a wait beside neighbour j keeps (mm): the margin, and half of
     /// the neighbour's top travel over a step.
     fn keep_waiting(&self, j: usize) -> f64 {
-        self.w.margin_mm + self.w.speed[self.nbrs[j]] * STEP_S / 2.0
+        self.w.margin_mm + self.w.speed[self.nbrs[j]] * self.w.lattice_s / 2.0
     }
 
     /// The steps from `from` to before `last` that a wait at `a` (capsule
@@ -556,9 +558,10 @@ impl<'a> Around<'a> {
     }
 }
 
-/// How far `path` turns within each of the first `steps` steps (degrees,
-/// the sum over its segments), a hair over: a bound on the motion.
-fn turned_per_step(path: &JointPath, steps: u32) -> Vec<f64> {
+/// How far `path` turns within each of the first `steps` steps of `step`
+/// (s) (degrees, the sum over its segments), a hair over: a bound on the
+/// motion.
+fn turned_per_step(path: &JointPath, steps: u32, step: f64) -> Vec<f64> {
     let mut out = vec![0.0; steps as usize];
     for w in path.points.windows(2) {
         let ((ta, a), (tb, b)) = (w[0], w[1]);
@@ -566,11 +569,11 @@ fn turned_per_step(path: &JointPath, steps: u32) -> Vec<f64> {
             continue;
         }
         let rate = (b - a).abs() / (tb - ta);
-        let k0 = (ta / STEP_S).floor() as usize;
-        let k1 = ((tb / STEP_S).ceil() as usize).min(out.len());
+        let k0 = (ta / step).floor() as usize;
+        let k1 = ((tb / step).ceil() as usize).min(out.len());
         for (k, turned) in out.iter_mut().enumerate().take(k1).skip(k0) {
-            let lo = ta.max(k as f64 * STEP_S);
-            let hi = tb.min((k + 1) as f64 * STEP_S);
+            let lo = ta.max(k as f64 * step);
+            let hi = tb.min((k + 1) as f64 * step);
             if hi > lo {
                 *turned += rate * (hi - lo) * (1.0 + 1e-9) + 1e-12;
             }

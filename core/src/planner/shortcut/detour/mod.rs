@@ -5,7 +5,7 @@
 //! best response: every other robot keeps its path, and robot i's fastest
 //! path among them is searched for over (alpha, beta, time).
 //!
-//! The lattice: cells a full-speed step of [`STEP_S`] apart in each joint,
+//! The lattice: cells a full-speed step of [`Others::lattice_s`] apart in each joint,
 //! anchored at the target; a move goes to one of the eight cells around in
 //! one step, and the robot may leave its own path at any step into the
 //! cell nearest it. The search is by safe intervals (SIPP, Phillips and
@@ -45,16 +45,20 @@ use around::{Around, Standing};
 pub(super) use pair::pair_detour;
 pub(super) use waits::Waits;
 
-/// The lattice's time step (s): 6 degrees a step at 12 deg/s. Measured on
-/// 100 bench scenarios against 0.25 s (`docs/algorithm.md`): nearly the
-/// same coordination for less than half the planning time.
-const STEP_S: f64 = 0.5;
+/// The coarse lattice's time step (s): 6 degrees a step at 12 deg/s.
+/// Measured on 100 bench scenarios against 0.25 s (`docs/algorithm.md`):
+/// nearly the same coordination for less than half the planning time.
+pub(in crate::planner::shortcut) const STEP_S: f64 = 0.5;
+
+/// The fine lattice's time step (s), 3 degrees a step: a second
+/// shortening's ([`super::shorten`]).
+pub(in crate::planner::shortcut) const FINE_STEP_S: f64 = 0.25;
 
 /// Time at full speed from a lattice cell (steps from the target in
-/// alpha and beta) to the target (s): a lattice step of either joint
-/// takes a step's time at full speed.
-fn time_to_go(c: (i32, i32)) -> f64 {
-    f64::from(c.0.abs().max(c.1.abs())) * STEP_S
+/// alpha and beta) to the target (s), on a lattice of `step` (s): a
+/// lattice step of either joint takes a step's time at full speed.
+fn time_to_go(c: (i32, i32), step: f64) -> f64 {
+    f64::from(c.0.abs().max(c.1.abs())) * step
 }
 
 /// The most states a search expands before it gives up: a guard (on 100
@@ -78,6 +82,8 @@ pub(super) struct Others<'a> {
     pub ghosts_seen_s: f64,
     /// What the searches of one lead share, where they do.
     pub waits: Option<&'a Waits>,
+    /// The lattice's time step (s): [`STEP_S`] or [`FINE_STEP_S`].
+    pub lattice_s: f64,
 }
 
 /// A search state: a lattice cell (steps from the target in alpha and
@@ -171,8 +177,9 @@ pub(super) fn detour(
     let g = &w.plane.geometry;
     let own = &w.paths[i];
     let (va, vb) = (g.alpha_speed_dps, g.beta_speed_dps);
-    let (da, db) = (va * STEP_S, vb * STEP_S);
-    let horizon = (due / STEP_S).ceil() as u32 + 1;
+    let step = w.lattice_s;
+    let (da, db) = (va * step, vb * step);
+    let horizon = (due / step).ceil() as u32 + 1;
     let around = Around::new(w, i, horizon);
     let steps = around.steps;
     let angles_of = |c: (i32, i32)| {
@@ -183,7 +190,7 @@ pub(super) fn detour(
     };
     let in_range =
         |a: JointAngles| g.alpha_range.contains(a.alpha) && g.beta_range.contains(a.beta);
-    let go = time_to_go;
+    let go = |c: (i32, i32)| time_to_go(c, step);
     let start = own.at(0.0);
     let mut cells: FxHashMap<(i32, i32), Cell> = FxHashMap::default();
     let mut cell_of = |c: (i32, i32)| -> Cell {
@@ -199,15 +206,15 @@ pub(super) fn detour(
         Some(&(f, l)) if l == steps => f,
         _ => return Err(barred()),
     };
-    if f64::from(free_from) * STEP_S >= due {
+    if f64::from(free_from) * step >= due {
         return Err(barred());
     }
     let mut frontier: Frontier<State> = Frontier::default();
     // The estimated arrival of being at `cell` at step `k` (s), and the
     // same before it is raised to when the target is free.
     let estimate = |k: u32, cell: (i32, i32)| {
-        let raw = f64::from(k) * STEP_S + go(cell);
-        (raw.max(f64::from(free_from) * STEP_S), raw)
+        let raw = f64::from(k) * step + go(cell);
+        (raw.max(f64::from(free_from) * step), raw)
     };
     // Whether `cell` reached at step `k` or later could still arrive in
     // time: the estimate grows with the step, so where it does not, no
@@ -221,8 +228,8 @@ pub(super) fn detour(
         }
     };
     let own_end = own.end_s().min(due).min(leave_by);
-    for k in 0..((own_end / STEP_S) as u32) {
-        let from = own.at(f64::from(k) * STEP_S);
+    for k in 0..((own_end / step) as u32) {
+        let from = own.at(f64::from(k) * step);
         let cell = (
             ((from.alpha - target.alpha) / da).round() as i32,
             ((from.beta - target.beta) / db).round() as i32,
@@ -269,7 +276,7 @@ pub(super) fn detour(
         }
         let state = frontier.expand(s);
         if s.cell == (0, 0) && cell_of(s.cell).1[s.interval as usize].1 == steps {
-            return Ok(path_to(own, frontier.chain(state), &angles_of));
+            return Ok(path_to(own, frontier.chain(state), &angles_of, step));
         }
         expanded += 1;
         if expanded > MAX_EXPANSIONS {
@@ -450,25 +457,26 @@ fn path_to(
     own: &RobotTrajectory,
     (chain, left): (Vec<State>, u32),
     angles_of: &dyn Fn((i32, i32)) -> JointAngles,
+    step: f64,
 ) -> (RobotTrajectory, f64) {
-    let leave = f64::from(left) * STEP_S;
-    let corners = corners(chain.iter().map(|s| (s.k, angles_of(s.cell))));
+    let leave = f64::from(left) * step;
+    let corners = corners(chain.iter().map(|s| (s.k, angles_of(s.cell))), step);
     (joined(own, leave, &corners), leave)
 }
 
-/// The corners of a path through states reached at steps `k` with the
-/// robot at `angles` (s, angles): each state's arrival, and the step
-/// before it where the robot waited in the cell before.
-fn corners(states: impl Iterator<Item = (u32, JointAngles)>) -> Vec<(f64, JointAngles)> {
+/// The corners of a path through states reached at steps `k` (of `step`,
+/// s) with the robot at `angles` (s, angles): each state's arrival, and
+/// the step before it where the robot waited in the cell before.
+fn corners(states: impl Iterator<Item = (u32, JointAngles)>, step: f64) -> Vec<(f64, JointAngles)> {
     let mut corners = Vec::new();
     let mut prev: Option<(u32, JointAngles)> = None;
     for (k, angles) in states {
         if let Some((k0, at)) = prev
             && k > k0 + 1
         {
-            corners.push((f64::from(k - 1) * STEP_S, at));
+            corners.push((f64::from(k - 1) * step, at));
         }
-        corners.push((f64::from(k) * STEP_S, angles));
+        corners.push((f64::from(k) * step, angles));
         prev = Some((k, angles));
     }
     corners
@@ -586,6 +594,7 @@ mod tests {
             ghosts: &[],
             ghosts_seen_s: 0.0,
             waits: None,
+            lattice_s: STEP_S,
         };
         let due = paths[0].end_s();
         let start = Configuration {
@@ -646,6 +655,7 @@ mod tests {
                 ghosts: &[1],
                 ghosts_seen_s: seen_s,
                 waits: None,
+                lattice_s: STEP_S,
             };
             detour(&others, 0, target, due, f64::INFINITY)
                 .expect("a detour")
@@ -733,6 +743,7 @@ mod tests {
                 ghosts: if seen_s.is_finite() { &[1] } else { &[] },
                 ghosts_seen_s: if seen_s.is_finite() { seen_s } else { 0.0 },
                 waits,
+                lattice_s: STEP_S,
             };
             detour(&others, 0, target, due, f64::INFINITY)
         };
@@ -815,6 +826,7 @@ mod tests {
                                 ghosts: &[j],
                                 ghosts_seen_s: seen_s,
                                 waits,
+                                lattice_s: STEP_S,
                             };
                             detour(&others, i, targets.angles[i], due, f64::INFINITY)
                         };
@@ -867,6 +879,7 @@ mod tests {
             ghosts: &[],
             ghosts_seen_s: 0.0,
             waits: None,
+            lattice_s: STEP_S,
         };
         // Robot 1 is what bars it, and so it stays while robot 1 stays.
         match detour(&others, 0, target, 60.0, f64::INFINITY) {

@@ -20,9 +20,7 @@ use crate::robot::JointAngles;
 use crate::trajectory::RobotTrajectory;
 
 use super::around::{Around, Standing};
-use super::{
-    Entry, Frontier, NoDetour, Others, Parent, STEP_S, corners, detour, joined, time_to_go,
-};
+use super::{Entry, Frontier, NoDetour, Others, Parent, corners, detour, joined, time_to_go};
 
 /// The most states a pair search expands before it gives up: a pair's
 /// states are cells of both robots, and where the two cannot pass the
@@ -178,11 +176,12 @@ pub(in crate::planner::shortcut) fn pair_detour(
     let plane = w.plane;
     let g = &plane.geometry;
     let (va, vb) = (g.alpha_speed_dps, g.beta_speed_dps);
-    let d = (va * STEP_S, vb * STEP_S);
+    let step = w.lattice_s;
+    let d = (va * step, vb * step);
     // What a packed [`State`] holds.
     if g.alpha_range.max_deg - g.alpha_range.min_deg > CELL_REACH * d.0
         || g.beta_range.max_deg - g.beta_range.min_deg > CELL_REACH * d.1
-        || due / STEP_S >= f64::from(MAX_STEPS - 1)
+        || due / step >= f64::from(MAX_STEPS - 1)
     {
         return None;
     }
@@ -200,8 +199,8 @@ pub(in crate::planner::shortcut) fn pair_detour(
             return None;
         }
     }
-    let horizon = (due / STEP_S).ceil() as u32 + 1;
-    let go = time_to_go;
+    let horizon = (due / step).ceil() as u32 + 1;
+    let go = |c: Cell| time_to_go(c, step);
     let in_range =
         |a: JointAngles| g.alpha_range.contains(a.alpha) && g.beta_range.contains(a.beta);
     let mut robots = [(l, target_l), (m, target_m)].map(|(i, target)| One {
@@ -211,8 +210,8 @@ pub(in crate::planner::shortcut) fn pair_detour(
         cells: FxHashMap::default(),
     });
     let to_go = [
-        ToGo::new(w, l, target_l, (m, target_m), d),
-        ToGo::new(w, m, target_m, (l, target_l), d),
+        ToGo::new(w, l, target_l, (m, target_m), d, step),
+        ToGo::new(w, m, target_m, (l, target_l), d, step),
     ];
     // A robot's capsule at a cell and the runs of steps it may stand there
     // (the last step of a run that lasts for good as `u32::MAX`).
@@ -241,7 +240,7 @@ pub(in crate::planner::shortcut) fn pair_detour(
             _ => return None,
         }
     }
-    if f64::from(free_from) * STEP_S >= due {
+    if f64::from(free_from) * step >= due {
         return None;
     }
     let margin = w.margin_mm;
@@ -263,9 +262,9 @@ pub(in crate::planner::shortcut) fn pair_detour(
         first..first + len
     };
     let estimate = |k: u32, cells: (Cell, Cell)| {
-        let t = f64::from(k) * STEP_S;
+        let t = f64::from(k) * step;
         let (go_l, go_m) = (go(cells.0), go(cells.1));
-        let f = (t + go_l.max(go_m)).max(f64::from(free_from) * STEP_S);
+        let f = (t + go_l.max(go_m)).max(f64::from(free_from) * step);
         (f, t + go_l + go_m)
     };
     let mut frontier: Frontier<State> = Frontier::default();
@@ -273,7 +272,7 @@ pub(in crate::planner::shortcut) fn pair_detour(
         let cells = s.cells();
         let (f, _) = estimate(s.k(), cells);
         if f < due {
-            let t = f64::from(s.k()) * STEP_S;
+            let t = f64::from(s.k()) * step;
             let greedy = t + GREED * (to_go[0].at(cells.0) + to_go[1].at(cells.1));
             frontier.push(s, greedy, f);
         }
@@ -301,15 +300,15 @@ pub(in crate::planner::shortcut) fn pair_detour(
             (l, m),
             [poses_l, poses_m],
             (caps_l, caps_m),
-            k,
+            (k, step),
             margin,
         )
     };
     // Both on their own paths up to step k, then each into the cell
     // nearest it.
     let own_end = robots[0].own.end_s().min(robots[1].own.end_s()).min(due);
-    for k in 0..((own_end / STEP_S) as u32) {
-        let t = f64::from(k) * STEP_S;
+    for k in 0..((own_end / step) as u32) {
+        let t = f64::from(k) * step;
         let mut cells = [(0, 0); 2];
         let mut ok = true;
         for (r, one) in robots.iter().enumerate() {
@@ -353,7 +352,7 @@ pub(in crate::planner::shortcut) fn pair_detour(
                 (l, m),
                 [poses[0], poses[1]],
                 (caps[0], caps[1]),
-                k,
+                (k, step),
                 margin,
             );
         if entered {
@@ -377,7 +376,7 @@ pub(in crate::planner::shortcut) fn pair_detour(
         let runs = pair_of(&mut pairs, &mut robots, here);
         let until = pairs.runs[runs.start + s.interval()].1;
         if here == ((0, 0), (0, 0)) && until == u32::MAX {
-            return Some(paths_to(&robots, frontier.chain(index), d));
+            return Some(paths_to(&robots, frontier.chain(index), d, step));
         }
         expanded += 1;
         if expanded > MAX_PAIR_EXPANSIONS {
@@ -433,6 +432,8 @@ struct ToGo {
     steps: Vec<u32>,
     /// The time at full speed, for the cells the count does not reach.
     go: (f64, f64),
+    /// The lattice's time step (s).
+    step: f64,
 }
 
 /// What a cell not reached from the target by [`ToGo`] costs beyond its
@@ -446,6 +447,7 @@ impl ToGo {
         target: JointAngles,
         (partner, partner_end): (usize, JointAngles),
         d: (f64, f64),
+        step: f64,
     ) -> Self {
         let plane = w.plane;
         let g = &plane.geometry;
@@ -513,6 +515,7 @@ impl ToGo {
             height,
             steps,
             go: (d.0 / g.alpha_speed_dps, d.1 / g.beta_speed_dps),
+            step,
         }
     }
 
@@ -525,7 +528,7 @@ impl ToGo {
         }
         match self.steps[(y * self.width + x) as usize] {
             u32::MAX => full + UNREACHED_S,
-            n => f64::from(n) * STEP_S,
+            n => f64::from(n) * self.step,
         }
     }
 }
@@ -602,14 +605,14 @@ struct PairRuns {
 }
 
 /// Whether robots `l` and `m`, each turning at a steady rate from the
-/// first to the second of its `poses` over step k, keep `margin` (mm)
-/// from each other; `caps`: their capsules at the two ends.
+/// first to the second of its `poses` over step k (of `step`, s), keep
+/// `margin` (mm) from each other; `caps`: their capsules at the two ends.
 fn between_clear(
     plane: &crate::focal_plane::FocalPlane,
     (l, m): (usize, usize),
     poses: [(JointAngles, JointAngles); 2],
     caps: ((Standing, Standing), (Standing, Standing)),
-    k: u32,
+    (k, step): (u32, f64),
     margin: f64,
 ) -> bool {
     let g = &plane.geometry;
@@ -619,9 +622,9 @@ fn between_clear(
     let moved_all = travel(poses[0]) + travel(poses[1]);
     let e0 = caps.0.0.clearance(&caps.1.0);
     let e1 = caps.0.1.clearance(&caps.1.1);
-    let t0 = f64::from(k) * STEP_S;
+    let t0 = f64::from(k) * step;
     let at = |(a, b): (JointAngles, JointAngles), t: f64| {
-        let s = ((t - t0) / STEP_S).clamp(0.0, 1.0);
+        let s = ((t - t0) / step).clamp(0.0, 1.0);
         JointAngles::new(
             a.alpha + (b.alpha - a.alpha) * s,
             a.beta + (b.beta - a.beta) * s,
@@ -632,10 +635,10 @@ fn between_clear(
             .capsule(l, at(poses[0], t))
             .clearance(&plane.capsule(m, at(poses[1], t)))
     };
-    let moved = |a: f64, b: f64| moved_all * (b - a) / STEP_S;
+    let moved = |a: f64, b: f64| moved_all * (b - a) / step;
     proven_clear(
         (t0, e0),
-        (t0 + STEP_S, e1),
+        (t0 + step, e1),
         PAIR_PROOF_DEPTH,
         margin,
         &moved,
@@ -650,12 +653,13 @@ fn paths_to(
     robots: &[One; 2],
     (chain, left): (Vec<State>, u32),
     d: (f64, f64),
+    step: f64,
 ) -> (RobotTrajectory, RobotTrajectory) {
-    let leave = f64::from(left) * STEP_S;
+    let leave = f64::from(left) * step;
     let path = |r: usize| {
         let one = &robots[r];
         let cell = |s: &State| if r == 0 { s.cells().0 } else { s.cells().1 };
-        let mut corners = corners(chain.iter().map(|s| (s.k(), one.angles(cell(s), d))));
+        let mut corners = corners(chain.iter().map(|s| (s.k(), one.angles(cell(s), d))), step);
         // A robot that is in by the end stands there: its path ends when
         // it last moved.
         while corners.len() >= 2 && corners[corners.len() - 2].1 == corners[corners.len() - 1].1 {
@@ -671,6 +675,7 @@ mod tests {
     #[cfg(target_arch = "wasm32")]
     use wasm_bindgen_test::wasm_bindgen_test as test;
 
+    use super::super::STEP_S;
     use super::*;
     use crate::focal_plane::{Configuration, FocalPlane};
     use crate::layout::Layout;
@@ -720,6 +725,7 @@ mod tests {
             ghosts: &[0, 1],
             ghosts_seen_s: 0.0,
             waits: None,
+            lattice_s: STEP_S,
         };
         let due = paths[0].end_s().min(paths[1].end_s());
         let (p0, p1) = pair_detour(&others, (0, 1), (targets[0], targets[1]), due).expect("a pair");
