@@ -84,7 +84,8 @@ const INTERVAL_BITS: u32 = 12;
 const OWN: u32 = 1 << (31 - INTERVAL_BITS);
 
 /// The most steps a pair search looks ahead: a due time past this many
-/// lattice steps (over half an hour) is searched by no pair.
+/// lattice steps (over a quarter of an hour on the fine lattice) is searched
+/// by no pair.
 const MAX_STEPS: u32 = (1 << INTERVAL_BITS) - 2;
 
 const _: () = assert!(MAX_PAIR_EXPANSIONS < OWN as usize && MAX_STEPS < OWN);
