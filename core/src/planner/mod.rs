@@ -152,6 +152,13 @@ pub fn plan(
         }
     }
     let mut paths = paths;
+    let g = &plane.geometry;
+    let lower_bound_s = start
+        .angles
+        .iter()
+        .zip(&targets)
+        .map(|(&s, &t)| g.move_time_s(s, t))
+        .fold(0.0, f64::max);
     // Without the fallback the plan is the field's alone, as the field
     // made it (what the paper's method does by itself).
     if params.fallback && params.straight_finish {
@@ -162,7 +169,7 @@ pub fn plan(
             &targets,
             params.hold_margin_mm * 0.2,
             params.time_step_s,
-            params.fine_shortening_from,
+            (params.fine_shortening_from, lower_bound_s),
         );
     }
     // Path length and oscillations (joint-velocity reversals) of the final
@@ -187,13 +194,6 @@ pub fn plan(
     }
     let trajectory = Trajectory { robots: paths };
     let verification = verify(plane, start, &trajectory, &VerifyOptions::default());
-    let g = &plane.geometry;
-    let lower_bound_s = start
-        .angles
-        .iter()
-        .zip(&targets)
-        .map(|(&s, &t)| g.move_time_s(s, t))
-        .fold(0.0, f64::max);
     let arrived = outcomes.iter().filter(|o| o.arrived).count();
     let coordination_time_s = if arrived == plane.len() {
         outcomes.iter().map(|o| o.arrival_s).fold(0.0, f64::max)

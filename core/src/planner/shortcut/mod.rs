@@ -107,8 +107,8 @@ const FINE_ABOVE: f64 = 1.2;
 /// everything around them: waits pulled in and straight finishes, on a
 /// grid of `step_s` (s), and detours for the last to arrive, on the
 /// coarse lattice and, where that leaves the plan of a plane of
-/// `fine_from` working robots or more late ([`FINE_ABOVE`]), on the fine
-/// one too. Updates each robot's arrival (and brings in a robot that had
+/// `fine_from` working robots or more late against its kinematic lower
+/// bound `bound` (s, [`FINE_ABOVE`]), on the fine one too. Updates each robot's arrival (and brings in a robot that had
 /// not arrived, if its finish reaches the target). Returns how many
 /// changes the shortening kept took.
 pub(super) fn shorten(
@@ -118,14 +118,8 @@ pub(super) fn shorten(
     targets: &[JointAngles],
     margin_mm: f64,
     step_s: f64,
-    fine_from: usize,
+    (fine_from, bound): (usize, f64),
 ) -> usize {
-    let g = &plane.geometry;
-    let bound = paths
-        .iter()
-        .zip(targets)
-        .map(|(p, &t)| g.move_time_s(p.at(0.0), t))
-        .fold(0.0, f64::max);
     let working = plane.robots.iter().filter(|r| r.enabled).count();
     // What the second shortening starts from, on a plane that may have one.
     let unshortened = (working >= fine_from).then(|| (paths.to_vec(), outcomes.to_vec()));
@@ -589,7 +583,7 @@ mod tests {
             &targets,
             MARGIN_MM,
             0.25,
-            900,
+            (900, 0.0),
         );
         assert!(taken >= 1);
         let straight = (60.0 / g.alpha_speed_dps).max(180.0 / g.beta_speed_dps);

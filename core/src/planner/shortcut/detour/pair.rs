@@ -431,8 +431,6 @@ struct ToGo {
     width: i32,
     height: i32,
     steps: Vec<u32>,
-    /// The time at full speed, for the cells the count does not reach.
-    go: (f64, f64),
     /// The lattice's time step (s).
     step: f64,
 }
@@ -515,7 +513,6 @@ impl ToGo {
             width,
             height,
             steps,
-            go: (d.0 / g.alpha_speed_dps, d.1 / g.beta_speed_dps),
             step,
         }
     }
@@ -523,7 +520,8 @@ impl ToGo {
     /// The time to go from cell `c` (s).
     fn at(&self, c: Cell) -> f64 {
         let (x, y) = (c.0 - self.lo.0, c.1 - self.lo.1);
-        let full = (f64::from(c.0.abs()) * self.go.0).max(f64::from(c.1.abs()) * self.go.1);
+        // The time at full speed, for the cells the count does not reach.
+        let full = time_to_go(c, self.step);
         if x < 0 || y < 0 || x >= self.width || y >= self.height {
             return full + UNREACHED_S;
         }
