@@ -165,14 +165,12 @@ impl Shortener<'_> {
             return None;
         }
         let due = outcomes[l].arrival_s - MIN_GAIN_S;
-        let waits = detour::Waits::default();
         let (mut partners, others): (Vec<usize>, Vec<usize>) = in_the_way
             .iter()
             .partition(|&&m| outcomes[m].arrival_s >= DETOUR_FROM * outcomes[l].arrival_s);
         partners.extend(others);
-        let pair = |m: usize, ghosts: &[usize]| {
-            Replan::new(self, paths, targets, due, &waits).pair(l, m, ghosts)
-        };
+        let pair =
+            |m: usize, ghosts: &[usize]| Replan::new(self, paths, targets, due).pair(l, m, ghosts);
         partners.iter().find_map(|&m| pair(m, &[])).or_else(|| {
             partners.iter().find_map(|&m| {
                 let rest: Vec<usize> = in_the_way.iter().copied().filter(|&k| k != m).collect();
@@ -201,8 +199,7 @@ impl Shortener<'_> {
         let due = outcomes[l].arrival_s - MIN_GAIN_S;
         // The neighbours in the way of its fastest path among the rest:
         // all of them make room, or else each one alone.
-        let waits = detour::Waits::default();
-        let start = Replan::new(self, paths, targets, due, &waits);
+        let start = Replan::new(self, paths, targets, due);
         let touched = start
             .in_the_way(l, &start.movable(l), f64::INFINITY)
             .ok_or_else(Vec::new)?;
@@ -256,8 +253,6 @@ struct Replan<'s, 'p> {
     targets: &'s [JointAngles],
     due: f64,
     changed: Vec<usize>,
-    /// What this lead's searches share.
-    waits: &'s detour::Waits,
 }
 
 impl<'s, 'p> Replan<'s, 'p> {
@@ -266,7 +261,6 @@ impl<'s, 'p> Replan<'s, 'p> {
         paths: &[RobotTrajectory],
         targets: &'s [JointAngles],
         due: f64,
-        waits: &'s detour::Waits,
     ) -> Self {
         Self {
             s: Shortener {
@@ -279,7 +273,6 @@ impl<'s, 'p> Replan<'s, 'p> {
             targets,
             due,
             changed: Vec::new(),
-            waits,
         }
     }
 
@@ -316,7 +309,7 @@ impl<'s, 'p> Replan<'s, 'p> {
             margin_mm: self.s.margin_mm,
             ghosts,
             ghosts_seen_s: seen_s,
-            waits: Some(self.waits),
+            waits: Some(self.s.waits),
             lattice_s: self.s.lattice_s,
         };
         detour::detour(&others, i, goal, self.due, leave_by)
@@ -336,7 +329,7 @@ impl<'s, 'p> Replan<'s, 'p> {
     fn fork(&self) -> Self {
         Self {
             changed: self.changed.clone(),
-            ..Self::new(&self.s, &self.paths, self.targets, self.due, self.waits)
+            ..Self::new(&self.s, &self.paths, self.targets, self.due)
         }
     }
 
@@ -564,7 +557,7 @@ impl<'s, 'p> Replan<'s, 'p> {
             margin_mm: self.s.margin_mm,
             ghosts: &unseen,
             ghosts_seen_s: 0.0,
-            waits: None,
+            waits: Some(self.s.waits),
             lattice_s: self.s.lattice_s,
         };
         let (path_l, path_m) = detour::pair_detour(
@@ -650,8 +643,7 @@ mod tests {
     fn a_stop_over_a_neighbours_target_shuts_it_out() {
         let (plane, paths, targets) = held();
         let s = shortener(&plane, &paths);
-        let waits = detour::Waits::default();
-        let trial = Replan::new(&s, &paths, &targets, f64::INFINITY, &waits);
+        let trial = Replan::new(&s, &paths, &targets, f64::INFINITY);
         assert!(trial.shuts_out(1, JointAngles::new(120.0, 0.0)));
         assert!(!trial.shuts_out(1, JointAngles::FOLDED));
     }
@@ -688,9 +680,8 @@ mod tests {
         ];
         verified(&plane, &paths);
         let s = shortener(&plane, &paths);
-        let waits = detour::Waits::default();
         let due = 30.0;
-        let trial = || Replan::new(&s, &paths, &targets, due, &waits);
+        let trial = || Replan::new(&s, &paths, &targets, due);
         assert!(trial().pair(0, 1, &[]).is_none());
         let changes = trial().pair(0, 1, &[2]).expect("a pair blind to robot 2");
         let robots: Vec<usize> = changes.iter().map(|c| c.0).collect();

@@ -167,6 +167,7 @@ fn shorten_on(
     (margin_mm, step_s): (f64, f64),
     lattice_s: f64,
 ) -> usize {
+    let waits = detour::Waits::default();
     let mut s = Shortener {
         plane,
         speed: paths.iter().map(|p| speed_of(plane, p)).collect(),
@@ -175,6 +176,7 @@ fn shorten_on(
         lattice_s,
         blocker: Cell::new(None),
         barring: RefCell::default(),
+        waits: &waits,
     };
     let mut taken = 0;
     // What each robot was last tried with and nothing came of: the
@@ -395,6 +397,8 @@ struct Shortener<'p> {
     /// The robots that barred a change checked since this was last
     /// taken (the fiducials stand still and are not counted).
     barring: RefCell<Vec<usize>>,
+    /// What every search of the shortening shares ([`detour::Waits`]).
+    waits: &'p detour::Waits,
 }
 
 impl Shortener<'_> {
@@ -418,7 +422,7 @@ impl Shortener<'_> {
             margin_mm: self.margin_mm,
             ghosts: &[],
             ghosts_seen_s: 0.0,
-            waits: None,
+            waits: Some(self.waits),
             lattice_s: self.lattice_s,
         };
         let (path, leave) = detour::detour(&others, i, target, due - MIN_GAIN_S, f64::INFINITY)?;
@@ -540,6 +544,8 @@ mod tests {
             lattice_s: STEP_S,
             blocker: Cell::new(None),
             barring: RefCell::default(),
+            // A test's shortener lives for the test.
+            waits: Box::leak(Box::default()),
         }
     }
 

@@ -450,14 +450,17 @@ impl<'a> Around<'a> {
                     self.barred[j].set(true);
                 }
             };
-            let work_out = |into: &mut Vec<u32>| self.barred_waits(a, c, from, last, j, into);
+            let work_out = |(from, last): (u32, u32), into: &mut Vec<u32>| {
+                self.barred_waits(a, c, from, last, j, into);
+            };
             match self.w.waits {
                 Some(waits) => {
                     let key = (self.i, a, (from, last), self.standings[j]);
                     waits.barred(key, barred, work_out, take);
                 }
                 None => {
-                    work_out(barred);
+                    barred.clear();
+                    work_out((from, last), barred);
                     take(barred);
                 }
             }
@@ -514,8 +517,8 @@ impl<'a> Around<'a> {
     }
 
     /// The steps from `from` to before `last` that a wait at `a` (capsule
-    /// `c`) cannot be held over for neighbour j alone, in order, in
-    /// `barred` (emptied first).
+    /// `c`) cannot be held over for neighbour j alone, in order, appended
+    /// to `barred`.
     fn barred_waits(
         &self,
         a: JointAngles,
@@ -527,7 +530,6 @@ impl<'a> Around<'a> {
     ) {
         let keep = self.keep_waiting(j);
         let until = last.min(self.seen[j]);
-        barred.clear();
         for first in self.near_blocks(c, j, from, last) {
             // A wait over step k keeps the margin where the capsule keeps
             // `keep` at both ends (each end's clearance worked out once,

@@ -80,7 +80,8 @@ pub(super) struct Others<'a> {
     /// Until when the ghosts are seen all the same, on their paths (s):
     /// 0 for not at all.
     pub ghosts_seen_s: f64,
-    /// What the searches of one lead share, where they do.
+    /// What the shortening's searches share ([`Waits`]); `None` for a
+    /// search that works everything out itself.
     pub waits: Option<&'a Waits>,
     /// The lattice's time step (s): [`STEP_S`] or [`FINE_STEP_S`].
     pub lattice_s: f64,
@@ -729,7 +730,8 @@ mod tests {
     /// finds alone: robot 0 of [`turning_away`] seeing robot 1 all along,
     /// for a while, blind to it, and for a while again (a search seeing a
     /// neighbour for less must not take what one seeing it for longer
-    /// kept); due when it is now, and too soon to make (robot 1 bars it).
+    /// kept); due when it is now, too soon to make (robot 1 bars it), and
+    /// later.
     #[test]
     fn searches_sharing_waits_find_what_each_finds_alone() {
         let (plane, paths, target, speed) = turning_away();
@@ -748,7 +750,9 @@ mod tests {
             detour(&others, 0, target, due, f64::INFINITY)
         };
         let (mut found, mut barred) = (0, 0);
-        for due in [paths[0].end_s(), 20.0] {
+        // The second due time looks at fewer steps than the first, the
+        // third at more ([`Waits::barred`]).
+        for due in [paths[0].end_s(), 20.0, paths[0].end_s() + 5.0] {
             for seen_s in [f64::INFINITY, 20.0, 10.0, 0.0, 10.0, 20.0] {
                 let alone = search(due, seen_s, None);
                 let shared = search(due, seen_s, Some(&waits));

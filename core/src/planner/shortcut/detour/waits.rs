@@ -1,28 +1,34 @@
-//! What a lead's searches share: where a robot standing at a lattice
-//! cell could not wait because of one neighbour, and whether a step
-//! between two cells keeps clear of one.
+//! What a shortening's searches share: where a robot standing at a
+//! lattice cell could not wait because of one neighbour, and whether a
+//! step between two cells keeps clear of one.
 //!
-//! A lead ([`super::super::lead`]) searches the same robots again and
-//! again, each time with one or two neighbours on other paths: the leader
-//! seeing the robots in its way for longer, stopping short elsewhere, a
-//! robot making room for one path of the leader and then for another. A
-//! cell's safe intervals ([`super::around::Around::intervals`]) are the
-//! steps no neighbour bars; which steps one neighbour bars depends on the
-//! robot's pose, the steps looked at, and that neighbour alone (its path,
-//! its speed, how long it is seen, the margin). Kept per neighbour, what
-//! a search worked out is taken by the next one wherever that neighbour
-//! is as it was. On `csa plan --layout hex:100 --seed 0 --revisions 0`
-//! 58 % of the (cell, neighbour) checks that came near enough to check a
-//! step were repeats within one lead (`docs/algorithm.md`). So with the
-//! steps between cells: whether one keeps the margin from a neighbour is
-//! kept where the quick bound does not settle it (130,000 such checks
-//! there, 87,000 of them repeats).
+//! The shortening searches the same robots again and again, each time
+//! with one or two neighbours on other paths: a late robot tried again
+//! once a neighbour in its way has moved, a leader
+//! ([`super::super::lead`]) seeing the robots in its way for longer or
+//! stopping short elsewhere, a robot making room for one path of the
+//! leader and then for another. A cell's safe intervals
+//! ([`super::around::Around::intervals`]) are the steps no neighbour
+//! bars; which steps one neighbour bars depends on the robot's pose and
+//! that neighbour alone (its path, its speed, how long it is seen, the
+//! margin), each step's verdict on that step alone. Kept per neighbour,
+//! what a search worked out is taken by the next one wherever that
+//! neighbour is as it was: on `csa plan --layout hex:100 --seed 0
+//! --revisions 0` 58 % of the (cell, neighbour) checks that came near
+//! enough to check a step were repeats within one lead
+//! (`docs/algorithm.md`). So with the steps between cells: whether one
+//! keeps the margin from a neighbour is kept where the quick bound does
+//! not settle it (130,000 such checks there, 87,000 of them repeats).
 //!
-//! Kept for one lead only. Kept for the whole shortening instead (up to
-//! [`MOST_KEPT`] entries), the same plans took fewer instructions on
-//! `hex:100` seed 0 (11.04e9 against 11.06e9; 13.63e9 with nothing kept)
-//! but more time (2.90 s against 2.56 s, 3.04 s with nothing kept; four
-//! runs of each in turn): a larger table is slower to reach.
+//! One table for the whole shortening (on the coarse lattice, and
+//! another on the fine one), each entry with the steps it was worked out
+//! over: a search that looks at fewer steps (a robot's due time only
+//! comes earlier) takes the entry's, and one that looks at more works
+//! out only the steps past it. Against a table per lead for the same
+//! cell and steps only, the same plans took 13 % fewer instructions on
+//! 20 bench scenarios, 8 % fewer on `hex:100` seed 0 and 6 % fewer on
+//! `hex:1000` seed 2, for a few MiB more memory (`docs/algorithm.md`,
+//! "What the shortening's searches share").
 
 use std::cell::RefCell;
 
@@ -31,10 +37,9 @@ use rustc_hash::FxHashMap;
 use crate::robot::JointAngles;
 use crate::trajectory::RobotTrajectory;
 
-/// A cell and its steps looked at for one neighbour as it stands: the
-/// robot, the bits of the cell's joint angles, the first and the last
-/// step, and the neighbour's [`Waits::standing`].
-type Key = (u32, u64, u64, u32, u32, u32);
+/// A cell for one neighbour as it stands: the robot, the bits of the
+/// cell's joint angles, and the neighbour's [`Waits::standing`].
+type Key = (u32, u64, u64, u32);
 
 /// A step between two cells for one neighbour as it stands: the robot,
 /// the bits of the two cells' joint angles, the step, and the
@@ -43,11 +48,44 @@ type Step = (u32, [u64; 4], u32, u32);
 
 /// The most (cell, neighbour) entries kept, and the most steps between
 /// cells, a guard on memory: past it they are all dropped, and the
-/// searches start keeping them again. About 80 bytes each with their
-/// steps, 10 MB at most (and 7.5 MB of steps). On `csa plan --layout
-/// hex:100 --seed 0 --revisions 0` the largest of its 8 leads kept 93,394
-/// (282,434 in all), on `hex:500` seeds 0 and 3 49,626 and 62,069.
-const MOST_KEPT: usize = 1 << 17;
+/// searches start keeping them again. Seven eighths of 2^17, the most a
+/// table of 2^17 places holds before it grows: 41 bytes a place for the
+/// entries (5.1 MiB) and 57 for the steps (7.1 MiB). On `csa plan
+/// --layout hex:100 --seed 0 --revisions 0` the largest of its 8 leads
+/// kept 93,394 entries (282,434 in all), on `hex:500` seeds 0 and 3
+/// 49,626 and 62,069.
+const MOST_KEPT: usize = (1 << 17) - (1 << 14);
+
+/// The most barred steps kept over all entries, a guard on memory as
+/// [`MOST_KEPT`] is (4 MiB).
+const MOST_BARRED: usize = 1 << 20;
+
+/// The (cell, neighbour) entries: where each one's steps are, all of
+/// them in one list (a list of its own for each entry was an allocation
+/// each, and most of an entry's memory).
+#[derive(Default)]
+struct Kept {
+    at: FxHashMap<Key, Span>,
+    /// Each entry's barred steps, in order, one run after another (an
+    /// entry worked out again for a wider window leaves its old run).
+    steps: Vec<u32>,
+}
+
+/// An entry's window (its first step and the step past its last) and
+/// its run of barred steps in [`Kept::steps`].
+#[derive(Clone, Copy)]
+struct Span {
+    first: u32,
+    last: u32,
+    start: u32,
+    len: u32,
+}
+
+impl Span {
+    fn run(&self) -> std::ops::Range<usize> {
+        self.start as usize..(self.start + self.len) as usize
+    }
+}
 
 /// Per (cell, neighbour), the steps a wait there fails to keep the
 /// margin from it; the neighbours as they stand, numbered.
@@ -57,7 +95,7 @@ pub(in crate::planner::shortcut) struct Waits {
     /// again, even once the entries are dropped, so a search that holds
     /// one from before never reads another neighbour's entry.
     standings: RefCell<(FxHashMap<Vec<u64>, u32>, u32)>,
-    barred: RefCell<FxHashMap<Key, Box<[u32]>>>,
+    barred: RefCell<Kept>,
     /// Per step between two cells, and neighbour, whether it keeps the
     /// margin.
     steps: RefCell<FxHashMap<Step, bool>>,
@@ -67,7 +105,7 @@ impl Waits {
     /// How many (cell, neighbour) entries are kept.
     #[cfg(test)]
     pub(super) fn len(&self) -> usize {
-        self.barred.borrow().len()
+        self.barred.borrow().at.len()
     }
 
     /// The number of neighbour `n` on `path`, at its top capsule-point
@@ -100,36 +138,70 @@ impl Waits {
     }
 
     /// The steps from `first` to before `last` that robot `i` waiting at
-    /// `a` cannot wait over for the neighbour numbered `standing`, worked
-    /// out by `work_out` into `buffer` where not known yet, handed to
-    /// `take`.
+    /// `a` cannot wait over for the neighbour numbered `standing`, handed
+    /// to `take`. What is not kept yet is worked out by `work_out` (the
+    /// steps barred from a first step to before a last, appended to a
+    /// list), `buffer` its working list: each step's verdict depends on
+    /// that step alone, so steps kept from a wider window are taken as
+    /// they are, and a window that reaches past the one kept is worked
+    /// out only where it does.
     pub(super) fn barred(
         &self,
         (i, a, (first, last), standing): (usize, JointAngles, (u32, u32), u32),
         buffer: &mut Vec<u32>,
-        work_out: impl FnOnce(&mut Vec<u32>),
+        work_out: impl Fn((u32, u32), &mut Vec<u32>),
         take: impl FnOnce(&[u32]),
     ) {
-        let key = (
-            i as u32,
-            a.alpha.to_bits(),
-            a.beta.to_bits(),
-            first,
-            last,
-            standing,
-        );
-        if let Some(steps) = self.barred.borrow().get(&key) {
-            take(steps);
+        let key = (i as u32, a.alpha.to_bits(), a.beta.to_bits(), standing);
+        let mut kept = self.barred.borrow_mut();
+        let Kept { at, steps } = &mut *kept;
+        let span = at.get(&key).copied();
+        let within = |run: &[u32]| {
+            let (lo, hi) = (
+                run.partition_point(|&k| k < first),
+                run.partition_point(|&k| k < last),
+            );
+            lo..hi
+        };
+        if let Some(s) = span
+            && s.first <= first
+            && last <= s.last
+        {
+            let run = &steps[s.run()];
+            take(&run[within(run)]);
             return;
         }
-        work_out(buffer);
-        take(buffer);
-        let mut barred = self.barred.borrow_mut();
-        if barred.len() >= MOST_KEPT {
-            *barred = FxHashMap::default();
+        buffer.clear();
+        let (lo, hi) = match span {
+            Some(s) => {
+                if first < s.first {
+                    work_out((first, s.first), buffer);
+                }
+                buffer.extend_from_slice(&steps[s.run()]);
+                if s.last < last {
+                    work_out((s.last, last), buffer);
+                }
+                (first.min(s.first), last.max(s.last))
+            }
+            None => {
+                work_out((first, last), buffer);
+                (first, last)
+            }
+        };
+        if at.len() >= MOST_KEPT || steps.len() + buffer.len() > MOST_BARRED {
+            at.clear();
+            steps.clear();
             self.standings.borrow_mut().0.clear();
         }
-        barred.insert(key, Box::from(&buffer[..]));
+        let span = Span {
+            first: lo,
+            last: hi,
+            start: steps.len() as u32,
+            len: buffer.len() as u32,
+        };
+        at.insert(key, span);
+        steps.extend_from_slice(buffer);
+        take(&buffer[within(buffer)]);
     }
 
     /// Whether robot `i` stepping from `a` to `b` over step `k` keeps the
@@ -155,5 +227,65 @@ impl Waits {
         }
         steps.insert(key, clear);
         clear
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[cfg(target_arch = "wasm32")]
+    use wasm_bindgen_test::wasm_bindgen_test as test;
+
+    use super::*;
+
+    /// An entry answers any steps within the ones it was worked out
+    /// over, and steps reaching past them are worked out only where they
+    /// do; each answer is what working the steps out whole gives. Another
+    /// neighbour's entry is its own.
+    #[test]
+    fn kept_steps_answer_within_and_are_worked_out_only_past_them() {
+        let waits = Waits::default();
+        // A neighbour barring every third step.
+        let bars = |(from, last): (u32, u32), into: &mut Vec<u32>| {
+            into.extend((from..last).filter(|k| k % 3 == 0));
+        };
+        let asked = RefCell::new(Vec::new());
+        let a = JointAngles::new(10.0, 170.0);
+        let mut buffer = Vec::new();
+        let windows = [
+            (5, 20),
+            (8, 12),
+            (5, 20),
+            (2, 30),
+            (0, 40),
+            (10, 11),
+            (35, 50),
+        ];
+        for (standing, window) in windows.into_iter().map(|w| (1, w)).chain([(2, (8, 12))]) {
+            let mut got = Vec::new();
+            let work_out = |w: (u32, u32), into: &mut Vec<u32>| {
+                asked.borrow_mut().push((standing, w));
+                bars(w, into);
+            };
+            waits.barred((0, a, window, standing), &mut buffer, work_out, |steps| {
+                got = steps.to_vec();
+            });
+            let mut whole = Vec::new();
+            bars(window, &mut whole);
+            assert_eq!(got, whole, "neighbour {standing}, steps {window:?}");
+        }
+        let asked = asked.into_inner();
+        assert_eq!(
+            asked,
+            [
+                (1, (5, 20)),
+                (1, (2, 5)),
+                (1, (20, 30)),
+                (1, (0, 2)),
+                (1, (30, 40)),
+                (1, (40, 50)),
+                (2, (8, 12)),
+            ]
+        );
+        assert_eq!(waits.len(), 2);
     }
 }
