@@ -27,8 +27,8 @@
 //! out only the steps past it. Against a table per lead for the same
 //! cell and steps only, the same plans took 13 % fewer instructions on
 //! 20 bench scenarios, 8 % fewer on `hex:100` seed 0 and 6 % fewer on
-//! `hex:1000` seed 2, for a few MiB more memory (`docs/algorithm.md`,
-//! "What the shortening's searches share").
+//! `hex:1000` seed 2, for a few MiB more memory and no clear change in
+//! time (`docs/algorithm.md`, "What the shortening's searches share").
 
 use std::cell::RefCell;
 
