@@ -163,12 +163,21 @@ impl Waits {
             );
             lo..hi
         };
+        // The argument checked where it is cheap to (tests): what is
+        // handed on is what working the steps out whole gives.
+        let whole = |answer: &[u32]| {
+            let mut fresh = Vec::new();
+            work_out((first, last), &mut fresh);
+            fresh == answer
+        };
         if let Some(s) = span
             && s.first <= first
             && last <= s.last
         {
             let run = &steps[s.run()];
-            take(&run[within(run)]);
+            let answer = &run[within(run)];
+            debug_assert!(whole(answer), "robot {i}: kept steps not worked out so");
+            take(answer);
             return;
         }
         buffer.clear();
@@ -201,7 +210,9 @@ impl Waits {
         };
         at.insert(key, span);
         steps.extend_from_slice(buffer);
-        take(&buffer[within(buffer)]);
+        let answer = &buffer[within(buffer)];
+        debug_assert!(whole(answer), "robot {i}: widened steps not worked out so");
+        take(answer);
     }
 
     /// Whether robot `i` stepping from `a` to `b` over step `k` keeps the
@@ -248,7 +259,7 @@ mod tests {
         let bars = |(from, last): (u32, u32), into: &mut Vec<u32>| {
             into.extend((from..last).filter(|k| k % 3 == 0));
         };
-        let asked = RefCell::new(Vec::new());
+        let mut asked = Vec::new();
         let a = JointAngles::new(10.0, 170.0);
         let mut buffer = Vec::new();
         let windows = [
@@ -261,9 +272,9 @@ mod tests {
             (35, 50),
         ];
         for (standing, window) in windows.into_iter().map(|w| (1, w)).chain([(2, (8, 12))]) {
-            let mut got = Vec::new();
+            let (mut got, this) = (Vec::new(), RefCell::new(Vec::new()));
             let work_out = |w: (u32, u32), into: &mut Vec<u32>| {
-                asked.borrow_mut().push((standing, w));
+                this.borrow_mut().push((standing, w));
                 bars(w, into);
             };
             waits.barred((0, a, window, standing), &mut buffer, work_out, |steps| {
@@ -272,8 +283,14 @@ mod tests {
             let mut whole = Vec::new();
             bars(window, &mut whole);
             assert_eq!(got, whole, "neighbour {standing}, steps {window:?}");
+            // A debug build works the steps out whole once more, last, to
+            // check its answer.
+            let mut this = this.into_inner();
+            if cfg!(debug_assertions) {
+                assert_eq!(this.pop(), Some((standing, window)));
+            }
+            asked.extend(this);
         }
-        let asked = asked.into_inner();
         assert_eq!(
             asked,
             [
