@@ -108,9 +108,10 @@ const FINE_ABOVE: f64 = 1.2;
 /// grid of `step_s` (s), and detours for the last to arrive, on the
 /// coarse lattice and, where that leaves the plan of a plane of
 /// `fine_from` working robots or more late against its kinematic lower
-/// bound `bound` (s, [`FINE_ABOVE`]), on the fine one too. Updates each robot's arrival (and brings in a robot that had
-/// not arrived, if its finish reaches the target). Returns how many
-/// changes the shortening kept took.
+/// bound `bound` (s, [`FINE_ABOVE`]), on the fine one too. Updates each
+/// robot's arrival (and brings in a robot that had not arrived, if its
+/// finish reaches the target). Returns how many changes the shortening
+/// kept took.
 pub(super) fn shorten(
     plane: &FocalPlane,
     paths: &mut [RobotTrajectory],

@@ -211,8 +211,8 @@ pub(in crate::planner::shortcut) fn pair_detour(
         cells: FxHashMap::default(),
     });
     let to_go = [
-        ToGo::new(w, l, target_l, (m, target_m), d, step),
-        ToGo::new(w, m, target_m, (l, target_l), d, step),
+        ToGo::new(w, l, target_l, (m, target_m), step),
+        ToGo::new(w, m, target_m, (l, target_l), step),
     ];
     // A robot's capsule at a cell and the runs of steps it may stand there
     // (the last step of a run that lasts for good as `u32::MAX`).
@@ -445,11 +445,11 @@ impl ToGo {
         i: usize,
         target: JointAngles,
         (partner, partner_end): (usize, JointAngles),
-        d: (f64, f64),
         step: f64,
     ) -> Self {
         let plane = w.plane;
         let g = &plane.geometry;
+        let d = (g.alpha_speed_dps * step, g.beta_speed_dps * step);
         let lo = (
             ((g.alpha_range.min_deg - target.alpha) / d.0).ceil() as i32,
             ((g.beta_range.min_deg - target.beta) / d.1).ceil() as i32,
