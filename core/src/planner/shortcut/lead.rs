@@ -696,6 +696,40 @@ mod tests {
         assert!(verified(&plane, &passed) >= MARGIN_MM - super::super::MIN_STEP_MM);
     }
 
+    /// Robots 0 and 1 of four, folded side by side, each to turn its
+    /// second arm into the gap between them: alone each is in at 7.5 s,
+    /// together there is no way in by 8.1 s, and folded robot 3
+    /// beside robot 0 bars nothing. Blind to it the pair is known to be
+    /// none from the search before, not searched again (a debug build
+    /// searches all the same, and checks it finds none).
+    #[test]
+    fn a_pair_found_none_is_known_none_without_a_robot_that_barred_nothing() {
+        let plane = FocalPlane::new(&Layout::hex(4, 22.4), RobotGeometry::paper_bench());
+        assert!(plane.neighbours(0).contains(&3));
+        let folded = JointAngles::FOLDED;
+        let targets = [
+            JointAngles::new(90.0, 270.0),
+            JointAngles::new(90.0, 90.0),
+            folded,
+            folded,
+        ];
+        let paths = vec![
+            through(&plane, 0, &[folded], 50.0),
+            through(&plane, 1, &[folded], 50.0),
+            through(&plane, 2, &[folded], 0.0),
+            through(&plane, 3, &[folded], 0.0),
+        ];
+        let s = shortener(&plane, &paths);
+        let alone = |i: usize| plane.geometry.move_time_s(folded, targets[i]);
+        assert_eq!((alone(0), alone(1)), (7.5, 7.5));
+        let due = 8.1;
+        let trial = || Replan::new(&s, &paths, &targets, due);
+        assert!(trial().pair(0, 1, &[]).is_none());
+        assert_eq!(s.waits.no_pairs(), 1, "the search that found none is kept");
+        assert!(trial().pair(0, 1, &[3]).is_none());
+        assert_eq!(s.waits.no_pairs(), 1, "known, not searched and kept again");
+    }
+
     #[test]
     fn a_disabled_neighbour_does_not_make_room() {
         let (mut plane, paths, targets) = held();

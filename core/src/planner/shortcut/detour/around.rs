@@ -221,6 +221,16 @@ impl<'a> Around<'a> {
             .collect()
     }
 
+    /// The neighbours seen (robot indices), each with its number in
+    /// [`Others::waits`] (none where there is none).
+    pub(super) fn seen_as(&self) -> Vec<(usize, u32)> {
+        self.nbrs
+            .iter()
+            .copied()
+            .zip(self.standings.iter().copied())
+            .collect()
+    }
+
     fn at(&self, k: u32) -> &[Standing] {
         let k = k.min(self.steps) as usize;
         &self.stand[k * self.nbrs.len()..(k + 1) * self.nbrs.len()]

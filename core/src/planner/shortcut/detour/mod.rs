@@ -28,6 +28,7 @@
 //! its Wasm build.
 
 mod around;
+mod no_pair;
 mod pair;
 mod waits;
 

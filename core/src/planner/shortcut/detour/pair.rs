@@ -20,6 +20,7 @@ use crate::robot::JointAngles;
 use crate::trajectory::RobotTrajectory;
 
 use super::around::{Around, Standing};
+use super::no_pair::PairRead;
 use super::{Entry, Frontier, NoDetour, Others, Parent, corners, detour, joined, time_to_go};
 
 /// The most states a pair search expands before it gives up: a pair's
@@ -201,15 +202,54 @@ pub(in crate::planner::shortcut) fn pair_detour(
         }
     }
     let horizon = (due / step).ceil() as u32 + 1;
-    let go = |c: Cell| time_to_go(c, step);
-    let in_range =
-        |a: JointAngles| g.alpha_range.contains(a.alpha) && g.beta_range.contains(a.beta);
     let mut robots = [(l, target_l), (m, target_m)].map(|(i, target)| One {
         around: Around::new(w, i, horizon),
         target,
         own: &w.paths[i],
         cells: FxHashMap::default(),
     });
+    // A pair that found none before, reading the same but for neighbours
+    // then seen that barred nothing, finds none again
+    // ([`super::no_pair`]).
+    let Some(waits) = w.waits else {
+        return search(w, (l, m), &mut robots, due, horizon);
+    };
+    let around = robots.each_ref().map(|r| &r.around);
+    let read = PairRead::new(waits, w, (l, m), around, [target_l, target_m], due);
+    let known = waits.found_no_pair(&read);
+    // A debug build searches all the same, to check the argument.
+    if known && !cfg!(debug_assertions) {
+        return None;
+    }
+    let found = search(w, (l, m), &mut robots, due, horizon);
+    debug_assert!(
+        !known || found.is_none(),
+        "robots {l} and {m}: a pair known to be none"
+    );
+    if found.is_none() && !known {
+        waits.no_pair(read, robots.each_ref().map(|r| r.around.barring()));
+    }
+    found
+}
+
+/// [`pair_detour`]'s search, past the checks before it: `robots` the two
+/// (their surroundings, targets and own paths), `horizon` the last
+/// lattice step it looks at.
+fn search(
+    w: &Others,
+    (l, m): (usize, usize),
+    robots: &mut [One; 2],
+    due: f64,
+    horizon: u32,
+) -> Option<(RobotTrajectory, RobotTrajectory)> {
+    let plane = w.plane;
+    let g = &plane.geometry;
+    let step = w.lattice_s;
+    let d = (g.alpha_speed_dps * step, g.beta_speed_dps * step);
+    let (target_l, target_m) = (robots[0].target, robots[1].target);
+    let go = |c: Cell| time_to_go(c, step);
+    let in_range =
+        |a: JointAngles| g.alpha_range.contains(a.alpha) && g.beta_range.contains(a.beta);
     let to_go = [
         ToGo::new(w, l, target_l, (m, target_m), step),
         ToGo::new(w, m, target_m, (l, target_l), step),
@@ -235,7 +275,7 @@ pub(in crate::planner::shortcut) fn pair_detour(
     };
     // The first step from which both targets are free for good.
     let mut free_from = 0;
-    for one in &mut robots {
+    for one in robots.iter_mut() {
         match cell_of(one, (0, 0)).1.last() {
             Some(&(f, u32::MAX)) => free_from = free_from.max(f),
             _ => return None,
@@ -324,7 +364,7 @@ pub(in crate::planner::shortcut) fn pair_detour(
         if !ok || estimate(k + 1, cells).0 >= due {
             continue;
         }
-        let runs = pair_of(&mut pairs, &mut robots, cells);
+        let runs = pair_of(&mut pairs, robots, cells);
         let Some(interval) = pairs.runs[runs]
             .iter()
             .position(|&(f, e)| f <= k + 1 && k < e)
@@ -368,16 +408,16 @@ pub(in crate::planner::shortcut) fn pair_detour(
         let here = s.cells();
         if let (Some(last), Parent::State(p)) = (s.checked_to(), s.parent()) {
             let from = frontier.states[p as usize].cells();
-            if let Some(k) = (s.k()..=last).find(|&k| move_clear(&mut robots, from, here, k - 1)) {
+            if let Some(k) = (s.k()..=last).find(|&k| move_clear(robots, from, here, k - 1)) {
                 push(&mut frontier, s.checked_at(k));
             }
             continue;
         }
         let index = frontier.expand(s);
-        let runs = pair_of(&mut pairs, &mut robots, here);
+        let runs = pair_of(&mut pairs, robots, here);
         let until = pairs.runs[runs.start + s.interval()].1;
         if here == ((0, 0), (0, 0)) && until == u32::MAX {
-            return Some(paths_to(&robots, frontier.chain(index), d, step));
+            return Some(paths_to(robots, frontier.chain(index), d, step));
         }
         expanded += 1;
         if expanded > MAX_PAIR_EXPANSIONS {
@@ -405,7 +445,7 @@ pub(in crate::planner::shortcut) fn pair_detour(
                 if estimate(s.k() + 1, cells).0 >= due {
                     continue;
                 }
-                let runs = pair_of(&mut pairs, &mut robots, cells);
+                let runs = pair_of(&mut pairs, robots, cells);
                 for (interval, &(first, last)) in pairs.runs[runs].iter().enumerate() {
                     let k0 = (s.k() + 1).max(first);
                     let k1 = last.min(until.saturating_add(1)).min(horizon);

@@ -37,6 +37,8 @@ use rustc_hash::FxHashMap;
 use crate::robot::JointAngles;
 use crate::trajectory::RobotTrajectory;
 
+use super::no_pair::{NoPairs, PairRead};
+
 /// A cell for one neighbour as it stands: the robot, the bits of the
 /// cell's joint angles, and the neighbour's [`Waits::standing`].
 type Key = (u32, u64, u64, u32);
@@ -99,6 +101,8 @@ pub(in crate::planner::shortcut) struct Waits {
     /// Per step between two cells, and neighbour, whether it keeps the
     /// margin.
     steps: RefCell<FxHashMap<Step, bool>>,
+    /// The pair searches that found none.
+    no_pairs: RefCell<NoPairs>,
 }
 
 impl Waits {
@@ -106,6 +110,12 @@ impl Waits {
     #[cfg(test)]
     pub(super) fn len(&self) -> usize {
         self.barred.borrow().at.len()
+    }
+
+    /// How many pair searches that found none are kept.
+    #[cfg(test)]
+    pub(in crate::planner::shortcut) fn no_pairs(&self) -> usize {
+        self.no_pairs.borrow().len()
     }
 
     /// The number of neighbour `n` on `path`, at its top capsule-point
@@ -213,6 +223,18 @@ impl Waits {
         let answer = &buffer[within(buffer)];
         debug_assert!(whole(answer), "robot {i}: widened steps not worked out so");
         take(answer);
+    }
+
+    /// Whether a pair search that reads `read` is known to find no pair
+    /// ([`NoPairs::known`]).
+    pub(super) fn found_no_pair(&self, read: &PairRead) -> bool {
+        self.no_pairs.borrow().known(read)
+    }
+
+    /// Keeps a pair search that found none: what it read, and the
+    /// neighbours that barred anything, per robot.
+    pub(super) fn no_pair(&self, read: PairRead, barring: [Vec<usize>; 2]) {
+        self.no_pairs.borrow_mut().add(read, barring);
     }
 
     /// Whether robot `i` stepping from `a` to `b` over step `k` keeps the
