@@ -30,9 +30,11 @@
 mod around;
 mod no_pair;
 mod pair;
+mod queue;
 mod waits;
 
-use std::collections::{BTreeMap, VecDeque};
+use std::collections::BTreeMap;
+use std::collections::btree_map::Entry as Slot;
 use std::rc::Rc;
 
 use rustc_hash::FxHashMap;
@@ -44,6 +46,7 @@ use crate::trajectory::{JointPath, RobotTrajectory};
 use super::up_to;
 use around::{Around, Standing};
 pub(super) use pair::pair_detour;
+use queue::{Pool, Queue};
 pub(super) use waits::Waits;
 
 /// The coarse lattice's time step (s): 6 degrees a step at 12 deg/s.
@@ -349,7 +352,8 @@ impl Entry for State {
 /// (at the cap of a pair search of the 1000-robot bench plan, seed 0,
 /// 760,348 entries in 2,131 places), and an entry is taken or put in its
 /// place at once, where a binary heap over them all sifted through its
-/// depth at each pop (39 % of that plan's time, by `perf`). The entry
+/// depth at each pop (39 % of that plan's time, by `perf`). The queues
+/// take their entries in blocks from one pool ([`queue`]). The entry
 /// holds its state, so a state is kept only while it is open, or once it
 /// is expanded ([`Frontier::expand`]): nearly every state entered is
 /// unchecked and never expanded, and keeping them all was most of a pair
@@ -359,7 +363,9 @@ struct Frontier<S: Entry> {
     /// The states expanded, in order: what a state's parent points to.
     states: Vec<S>,
     /// The open entries by place, none empty.
-    open: BTreeMap<Place, VecDeque<S>>,
+    open: BTreeMap<Place, Queue<S>>,
+    /// The blocks of entries the queues have given back ([`queue`]).
+    pool: Pool<S>,
     /// By cell and interval: the earliest step a checked state reaches
     /// it, with [`CLOSED`] set once one is expanded. One map rather than
     /// a second set of the expanded: the peak heap of planning `hex:1000`
@@ -376,6 +382,7 @@ impl<S: Entry> Default for Frontier<S> {
         Self {
             states: Vec::new(),
             open: BTreeMap::new(),
+            pool: Pool::default(),
             best: FxHashMap::default(),
         }
     }
@@ -394,10 +401,12 @@ impl<S: Entry> Frontier<S> {
             if s.checked() {
                 self.best.insert(key, s.k());
             }
-            self.open
-                .entry(place(f, raw, s.k()))
-                .or_default()
-                .push_back(s);
+            match self.open.entry(place(f, raw, s.k())) {
+                Slot::Vacant(slot) => {
+                    slot.insert(Queue::new(s, &mut self.pool));
+                }
+                Slot::Occupied(mut slot) => slot.get_mut().push(s, &mut self.pool),
+            }
         }
     }
 
@@ -406,9 +415,8 @@ impl<S: Entry> Frontier<S> {
     /// state reaches them as early.
     fn pop(&mut self) -> Option<S> {
         while let Some(mut first) = self.open.first_entry() {
-            let queue = first.get_mut();
-            let s = queue.pop_front().expect("no place is kept empty");
-            if queue.is_empty() {
+            let (s, empty) = first.get_mut().pop(&mut self.pool);
+            if empty {
                 first.remove();
             }
             let key = s.key();
