@@ -698,10 +698,12 @@ mod tests {
 
     /// Robots 0 and 1 of four, folded side by side, each to turn its
     /// second arm into the gap between them: alone each is in at 7.5 s,
-    /// together there is no way in by 8.1 s, and folded robot 3
-    /// beside robot 0 bars nothing. Blind to it the pair is known to be
-    /// none from the search before, not searched again (a debug build
-    /// searches all the same, and checks it finds none).
+    /// together there is no way in by 8.1 s. Robot 2 reaches over the
+    /// gap for the first second, robot 3 beside robot 0 stays folded and
+    /// bars nothing. Blind to robot 3 the pair is known to be none from
+    /// the search before, not searched again (a debug build searches all
+    /// the same, and checks it finds none); blind to robot 2, which
+    /// barred it, it is searched again.
     #[test]
     fn a_pair_found_none_is_known_none_without_a_robot_that_barred_nothing() {
         let plane = FocalPlane::new(&Layout::hex(4, 22.4), RobotGeometry::paper_bench());
@@ -716,18 +718,20 @@ mod tests {
         let paths = vec![
             through(&plane, 0, &[folded], 50.0),
             through(&plane, 1, &[folded], 50.0),
-            through(&plane, 2, &[folded], 0.0),
+            through(&plane, 2, &[JointAngles::new(240.0, 150.0), folded], 1.0),
             through(&plane, 3, &[folded], 0.0),
         ];
+        verified(&plane, &paths);
         let s = shortener(&plane, &paths);
         let alone = |i: usize| plane.geometry.move_time_s(folded, targets[i]);
         assert_eq!((alone(0), alone(1)), (7.5, 7.5));
-        let due = 8.1;
-        let trial = || Replan::new(&s, &paths, &targets, due);
+        let trial = || Replan::new(&s, &paths, &targets, 8.1);
         assert!(trial().pair(0, 1, &[]).is_none());
         assert_eq!(s.waits.no_pairs(), 1, "the search that found none is kept");
         assert!(trial().pair(0, 1, &[3]).is_none());
         assert_eq!(s.waits.no_pairs(), 1, "known, not searched and kept again");
+        assert!(trial().pair(0, 1, &[2]).is_none());
+        assert_eq!(s.waits.no_pairs(), 2, "searched again");
     }
 
     #[test]

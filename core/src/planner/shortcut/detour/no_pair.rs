@@ -1,19 +1,21 @@
 //! Pair searches ([`super::pair`]) that found no pair, and what they
 //! read: a search that reads the same again is answered at once.
 //!
-//! A leader that two robots hold tries the pair again with some of their
-//! neighbours set aside to make room for it afterwards ([`super::super::lead`]).
-//! Where none of those neighbours barred a step or a wait the search
-//! checked ([`super::around::Around::barring`]), the search without them
-//! takes every verdict the one before took, the same step for step, and
-//! finds no pair again: every step or wait a neighbour failed, a
-//! neighbour still seen failed first (each verdict is a conjunction over
-//! the neighbours, and the first to fail one is the one marked). On
-//! `csa plan --layout hex:5000 --seed 0 --revisions 0` the pair of robots
-//! 855 and 959 ran to the cap four times, 2.1 to 2.6 s each, with
-//! neighbours 757 and 854 seen, set aside, and each alone set aside; on
-//! `hex:1000` seed 0 robots 761 and 760 twice (2.2 and 2.5 s), with 668
-//! seen and then set aside (counted in a build that printed them).
+//! Where no lead is found, the latest robot and a neighbour in its way
+//! are searched as a pair, and then again blind to some of their
+//! neighbours, who would make room afterwards ([`super::super::lead`]).
+//! Where none of the neighbours set aside barred a step or a wait the
+//! search before checked ([`super::around::Around::barring`]), the
+//! search without them takes every verdict that one took, step for
+//! step, and finds no pair again: each verdict is a conjunction over the
+//! neighbours, and the first to fail it is the one marked, so each step
+//! or wait that failed failed for a neighbour still seen. On `csa plan
+//! --layout hex:5000 --seed 0 --revisions 0` robots 855 and 959 ran to
+//! the cap four times, 2.1 to 2.6 s each, with neighbours 757 and 854
+//! seen, both set aside, and each alone set aside (the third is now
+//! answered so; 854 barred); on `hex:1000` seed 0 robots 761 and 760
+//! twice, 2.2 and 2.5 s, with 668 seen and then set aside (the second
+//! now answered so). Counted in a build that printed each pair search.
 
 use crate::robot::JointAngles;
 

@@ -1,6 +1,7 @@
 //! What a shortening's searches share: where a robot standing at a
-//! lattice cell could not wait because of one neighbour, and whether a
-//! step between two cells keeps clear of one.
+//! lattice cell could not wait because of one neighbour, whether a step
+//! between two cells keeps clear of one, and the pair searches that
+//! found none ([`super::no_pair`]).
 //!
 //! The shortening searches the same robots again and again, each time
 //! with one or two neighbours on other paths: a late robot tried again
