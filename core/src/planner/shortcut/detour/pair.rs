@@ -288,8 +288,8 @@ fn search(
     let mut pairs = PairRuns::default();
     // Where in `pairs.runs` the runs of a pair of cells are.
     let pair_of = |pairs: &mut PairRuns, robots: &mut [One; 2], cells: (Cell, Cell)| {
-        let key = packed(cells);
-        if let Some(&(first, len)) = pairs.at.get(&key) {
+        let of_l = pairs.at.entry(cells.0).or_default();
+        if let Some(&(first, len)) = of_l.get(&cells.1) {
             return first as usize..(first + len) as usize;
         }
         let (cl, rl) = cell_of(&mut robots[0], cells.0);
@@ -299,7 +299,7 @@ fn search(
             intersect(&rl, &rm, &mut pairs.runs);
         }
         let len = pairs.runs.len() - first;
-        pairs.at.insert(key, (first as u32, len as u32));
+        of_l.insert(cells.1, (first as u32, len as u32));
         first..first + len
     };
     let estimate = |k: u32, cells: (Cell, Cell)| {
@@ -636,10 +636,15 @@ fn packed(((a, b), (c, e)): (Cell, Cell)) -> [i16; 4] {
 /// slice for each held an allocation of its own besides its entry. With
 /// the 16-byte [`State`] (24 bytes before), the peak heap of planning
 /// `hex:1000` seeds 0 to 2 went from 90.15 to 59.49 MiB, the plans the
-/// same (`csa bench --sizes 1000`).
+/// same (`csa bench --sizes 1000`). Keyed first by `l`'s cell, then by
+/// `m`'s: many small maps grow one at a time where one map of some
+/// 330,000 entries held its old and its doubled table at once while it
+/// grew; the peak heap went from 108.52 to 97.38 MiB (`csa bench --sizes
+/// 1000`), the plans of `hex:1000` seeds 0 to 2 byte for byte the same,
+/// for 0.8 % more instructions (`hex:1000` seed 2, cachegrind).
 #[derive(Default)]
 struct PairRuns {
-    at: FxHashMap<[i16; 4], (u32, u32)>,
+    at: FxHashMap<Cell, FxHashMap<Cell, (u32, u32)>>,
     runs: Vec<(u32, u32)>,
 }
 
