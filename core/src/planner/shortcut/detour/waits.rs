@@ -44,10 +44,17 @@ use super::no_pair::{NoPairs, PairRead};
 /// cell's joint angles, and the neighbour's [`Waits::standing`].
 type Key = (u32, u64, u64, u32);
 
-/// A step between two cells for one neighbour as it stands: the robot,
-/// the bits of the two cells' joint angles, the step, and the
-/// neighbour's [`Waits::standing`].
-type Step = (u32, [u64; 4], u32, u32);
+/// A robot and one neighbour as it stands ([`Waits::standing`]).
+type Whose = (u32, u32);
+
+/// A step between two cells: the bits of the two cells' joint angles,
+/// and the step.
+type Step = ([u64; 4], u32);
+
+/// Per robot and neighbour as it stands, then per step between two
+/// cells, whether the step keeps the margin from it; and how many steps
+/// are kept in all.
+type Steps = (FxHashMap<Whose, FxHashMap<Step, bool>>, usize);
 
 /// The most (cell, neighbour) entries kept, and the most steps between
 /// cells, a guard on memory: past it they are all dropped, and the
@@ -100,8 +107,18 @@ pub(in crate::planner::shortcut) struct Waits {
     standings: RefCell<(FxHashMap<Vec<u64>, u32>, u32)>,
     barred: RefCell<Kept>,
     /// Per step between two cells, and neighbour, whether it keeps the
-    /// margin.
-    steps: RefCell<FxHashMap<Step, bool>>,
+    /// margin: a table per robot and neighbour. One table for all, its
+    /// entries 57 bytes a place, held its old and its doubled room at
+    /// once as it grew to [`MOST_KEPT`] (7.1 MiB) and again after each
+    /// drop; many small tables grow one at a time. The same plans (20
+    /// bench scenarios, `hex:1000` seeds 0 to 2); largest resident set
+    /// (GNU `time`) of the 20 bench scenarios 34.9 -> 24.0 MB, for 0.2 %
+    /// more instructions (`valgrind --tool=cachegrind`). Kept so for the
+    /// (cell, neighbour) entries too, the instructions were 4.5 % more
+    /// and the simulated first-level misses 13 % more: they are read for
+    /// every cell, the steps only where the quick bound does not settle
+    /// one.
+    steps: RefCell<Steps>,
     /// The pair searches that found none.
     no_pairs: RefCell<NoPairs>,
 }
@@ -250,16 +267,20 @@ impl Waits {
         work_out: impl FnOnce() -> bool,
     ) -> bool {
         let bits = [a.alpha, a.beta, b.alpha, b.beta].map(f64::to_bits);
-        let key = (i as u32, bits, k, standing);
-        if let Some(&clear) = self.steps.borrow().get(&key) {
+        let (whose, key) = ((i as u32, standing), (bits, k));
+        let known = (self.steps.borrow().0.get(&whose)).and_then(|s| s.get(&key).copied());
+        if let Some(clear) = known {
             return clear;
         }
         let clear = work_out();
-        let mut steps = self.steps.borrow_mut();
-        if steps.len() >= MOST_KEPT {
+        let (steps, len) = &mut *self.steps.borrow_mut();
+        if *len >= MOST_KEPT {
             *steps = FxHashMap::default();
+            *len = 0;
         }
-        steps.insert(key, clear);
+        if steps.entry(whose).or_default().insert(key, clear).is_none() {
+            *len += 1;
+        }
         clear
     }
 }
