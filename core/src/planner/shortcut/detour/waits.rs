@@ -60,7 +60,8 @@ type Steps = (FxHashMap<Whose, FxHashMap<Step, bool>>, usize);
 /// cells, a guard on memory: past it they are all dropped, and the
 /// searches start keeping them again. Seven eighths of 2^17, the most a
 /// table of 2^17 places holds before it grows: 41 bytes a place for the
-/// entries (5.1 MiB) and 57 for the steps (7.1 MiB). On `csa plan
+/// entries (5.1 MiB) and 57 for the steps (7.1 MiB; the steps, kept in
+/// many small tables, counted over all of them). On `csa plan
 /// --layout hex:100 --seed 0 --revisions 0` the largest of its 8 leads
 /// kept 93,394 entries (282,434 in all), on `hex:500` seeds 0 and 3
 /// 49,626 and 62,069.
@@ -109,15 +110,16 @@ pub(in crate::planner::shortcut) struct Waits {
     /// Per step between two cells, and neighbour, whether it keeps the
     /// margin: a table per robot and neighbour. One table for all, its
     /// entries 57 bytes a place, held its old and its doubled room at
-    /// once as it grew to [`MOST_KEPT`] (7.1 MiB) and again after each
-    /// drop; many small tables grow one at a time. The same plans (20
-    /// bench scenarios, `hex:1000` seeds 0 to 2); largest resident set
-    /// (GNU `time`) of the 20 bench scenarios 34.9 -> 24.0 MB, for 0.2 %
-    /// more instructions (`valgrind --tool=cachegrind`). Kept so for the
-    /// (cell, neighbour) entries too, the instructions were 4.5 % more
-    /// and the simulated first-level misses 13 % more: they are read for
-    /// every cell, the steps only where the quick bound does not settle
-    /// one.
+    /// once each time it grew on its way to [`MOST_KEPT`] (7.1 MiB), and
+    /// again after each drop; many small tables grow one at a time,
+    /// which is where we take the memory saved to come from. The same
+    /// plans (20 bench scenarios, `hex:1000` seeds 0 to 2); largest
+    /// resident set (GNU `time`) of the 20 bench scenarios 34.9 -> 24.0
+    /// MB, for 0.2 % more instructions (`valgrind --tool=cachegrind`).
+    /// Kept so for the (cell, neighbour) entries too, the instructions
+    /// were 4.5 % more and the simulated first-level misses 13 % more:
+    /// they are read for every cell, the steps only where the quick bound
+    /// does not settle one.
     steps: RefCell<Steps>,
     /// The pair searches that found none.
     no_pairs: RefCell<NoPairs>,
