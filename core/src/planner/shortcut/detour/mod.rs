@@ -91,6 +91,18 @@ pub(super) struct Others<'a> {
     pub lattice_s: f64,
 }
 
+impl Others<'_> {
+    /// The lattice's joint steps (degrees, alpha and beta): how far each
+    /// joint turns over one of its time steps at full speed.
+    fn joint_steps(&self) -> (f64, f64) {
+        let g = &self.plane.geometry;
+        (
+            g.alpha_speed_dps * self.lattice_s,
+            g.beta_speed_dps * self.lattice_s,
+        )
+    }
+}
+
 /// A search state: a lattice cell (steps from the target in alpha and
 /// beta), one of its safe intervals, and the earliest step the robot is
 /// there in that interval.
@@ -181,9 +193,8 @@ pub(super) fn detour(
 ) -> Result<(RobotTrajectory, f64), NoDetour> {
     let g = &w.plane.geometry;
     let own = &w.paths[i];
-    let (va, vb) = (g.alpha_speed_dps, g.beta_speed_dps);
     let step = w.lattice_s;
-    let (da, db) = (va * step, vb * step);
+    let (da, db) = w.joint_steps();
     let horizon = (due / step).ceil() as u32 + 1;
     let around = Around::new(w, i, horizon);
     let steps = around.steps;

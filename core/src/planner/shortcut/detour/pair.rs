@@ -177,9 +177,8 @@ pub(in crate::planner::shortcut) fn pair_detour(
 ) -> Option<(RobotTrajectory, RobotTrajectory)> {
     let plane = w.plane;
     let g = &plane.geometry;
-    let (va, vb) = (g.alpha_speed_dps, g.beta_speed_dps);
     let step = w.lattice_s;
-    let d = (va * step, vb * step);
+    let d = w.joint_steps();
     // What a packed [`State`] holds.
     if g.alpha_range.max_deg - g.alpha_range.min_deg > CELL_REACH * d.0
         || g.beta_range.max_deg - g.beta_range.min_deg > CELL_REACH * d.1
@@ -245,7 +244,7 @@ fn search(
     let plane = w.plane;
     let g = &plane.geometry;
     let step = w.lattice_s;
-    let d = (g.alpha_speed_dps * step, g.beta_speed_dps * step);
+    let d = w.joint_steps();
     let (target_l, target_m) = (robots[0].target, robots[1].target);
     let go = |c: Cell| time_to_go(c, step);
     let in_range =
@@ -489,7 +488,7 @@ impl ToGo {
     ) -> Self {
         let plane = w.plane;
         let g = &plane.geometry;
-        let d = (g.alpha_speed_dps * step, g.beta_speed_dps * step);
+        let d = w.joint_steps();
         let lo = (
             ((g.alpha_range.min_deg - target.alpha) / d.0).ceil() as i32,
             ((g.beta_range.min_deg - target.beta) / d.1).ceil() as i32,

@@ -51,11 +51,6 @@ type Whose = (u32, u32);
 /// and the step.
 type Step = ([u64; 4], u32);
 
-/// Per robot and neighbour as it stands, then per step between two
-/// cells, whether the step keeps the margin from it; and how many steps
-/// are kept in all.
-type Steps = (FxHashMap<Whose, FxHashMap<Step, bool>>, usize);
-
 /// The most (cell, neighbour) entries kept, and the most steps between
 /// cells, a guard on memory: past it they are all dropped, and the
 /// searches start keeping them again. Seven eighths of 2^17, the most a
@@ -80,6 +75,15 @@ struct Kept {
     /// Each entry's barred steps, in order, one run after another (an
     /// entry worked out again for a wider window leaves its old run).
     steps: Vec<u32>,
+}
+
+/// Per robot and neighbour as it stands, then per step between two
+/// cells, whether the step keeps the margin from it.
+#[derive(Default)]
+struct Steps {
+    at: FxHashMap<Whose, FxHashMap<Step, bool>>,
+    /// How many steps `at` holds in all.
+    len: usize,
 }
 
 /// An entry's window (its first step and the step past its last) and
@@ -270,18 +274,28 @@ impl Waits {
     ) -> bool {
         let bits = [a.alpha, a.beta, b.alpha, b.beta].map(f64::to_bits);
         let (whose, key) = ((i as u32, standing), (bits, k));
-        let known = (self.steps.borrow().0.get(&whose)).and_then(|s| s.get(&key).copied());
+        let known = self
+            .steps
+            .borrow()
+            .at
+            .get(&whose)
+            .and_then(|s| s.get(&key).copied());
         if let Some(clear) = known {
             return clear;
         }
         let clear = work_out();
-        let (steps, len) = &mut *self.steps.borrow_mut();
-        if *len >= MOST_KEPT {
-            *steps = FxHashMap::default();
-            *len = 0;
+        let mut steps = self.steps.borrow_mut();
+        if steps.len >= MOST_KEPT {
+            *steps = Steps::default();
         }
-        if steps.entry(whose).or_default().insert(key, clear).is_none() {
-            *len += 1;
+        if steps
+            .at
+            .entry(whose)
+            .or_default()
+            .insert(key, clear)
+            .is_none()
+        {
+            steps.len += 1;
         }
         clear
     }
