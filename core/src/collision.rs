@@ -107,11 +107,21 @@ pub fn segment_distance(s: Segment, t: Segment) -> f64 {
     };
     let (sd, td) = (s.b - s.a, t.b - t.a);
     let (sl, tl) = (sd.length_squared(), td.length_squared());
-    squared(s.a, t, td, tl)
-        .min(squared(s.b, t, td, tl))
-        .min(squared(t.a, s, sd, sl))
-        .min(squared(t.b, s, sd, sl))
-        .sqrt()
+    least(
+        least(squared(s.a, t, td, tl), squared(s.b, t, td, tl)),
+        least(squared(t.a, s, sd, sl), squared(t.b, s, sd, sl)),
+    )
+    .sqrt()
+}
+
+/// The lesser of `a` and `b`: for numbers the same as [`f64::min`], bit
+/// for bit, in one instruction where `min`, which must pass over a NaN,
+/// takes five (`segment_distance` is a sixth of a plan's instructions;
+/// 19.94e9 -> 19.47e9 on 20 bench plans, the same plans). No NaN comes
+/// here: angles and layouts are checked where they come in.
+#[inline]
+fn least(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
 }
 
 /// A capsule: every point within `radius_mm` of a segment.
