@@ -114,14 +114,22 @@ pub fn segment_distance(s: Segment, t: Segment) -> f64 {
     .sqrt()
 }
 
-/// The lesser of `a` and `b`: for numbers the same as [`f64::min`], bit
-/// for bit, in one instruction where `min`, which must pass over a NaN,
-/// takes five (`segment_distance` is a sixth of a plan's instructions;
-/// 19.94e9 -> 19.47e9 on 20 bench plans, the same plans). No NaN comes
-/// here: angles and layouts are checked where they come in.
+/// The lesser of `a` and `b`: for numbers the same as [`f64::min`] (but
+/// for which zero of two it gives), in one instruction where `min`, which
+/// must pass over a NaN, takes five (`segment_distance` is a sixth of a plan's instructions;
+/// 19.94e9 -> 19.47e9 on 20 bench plans, the same plans). For distances
+/// and clearances, which are never NaN: angles and layouts are checked
+/// where they come in.
 #[inline]
-fn least(a: f64, b: f64) -> f64 {
+pub(crate) fn least(a: f64, b: f64) -> f64 {
     if a < b { a } else { b }
+}
+
+/// The greater of `a` and `b`, as [`least`] is the lesser: for numbers
+/// the same as [`f64::max`].
+#[inline]
+pub(crate) fn greatest(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
 }
 
 /// A capsule: every point within `radius_mm` of a segment.
@@ -176,6 +184,26 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
+
+    #[test]
+    fn least_and_greatest_are_min_and_max_for_numbers() {
+        let values = [
+            -7.5,
+            -1e-300,
+            0.0,
+            1e-300,
+            0.25,
+            4.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for a in values {
+            for b in values {
+                assert_eq!(least(a, b).to_bits(), a.min(b).to_bits(), "{a} {b}");
+                assert_eq!(greatest(a, b).to_bits(), a.max(b).to_bits(), "{a} {b}");
+            }
+        }
+    }
 
     #[test]
     fn segments_apart_by_their_midpoints_are_apart() {

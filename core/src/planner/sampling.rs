@@ -4,6 +4,8 @@
 //! time and by the straight finishes; the verifier has its own, which
 //! records the smallest clearance rather than stopping at a margin.
 
+use crate::collision::{greatest, least};
+
 /// One of the two things: when its path ends (s), after which it stands
 /// still for good, and the top speed of any of its points until then
 /// (mm/s).
@@ -72,7 +74,7 @@ pub(super) fn first_loss(
         if t >= end || v == 0.0 {
             return None;
         }
-        t = (t + (c - margin_mm / 2.0).max(min_step_mm) / v).min(end);
+        t = least(t + greatest(c - margin_mm / 2.0, min_step_mm) / v, end);
     }
 }
 
@@ -101,7 +103,7 @@ pub(super) fn proven_clear(
     if (c0 + c1 - moved(t0, t1)) / 2.0 >= margin_mm + HAIR_MM {
         return true;
     }
-    if depth == 0 || c0.min(c1) < margin_mm {
+    if depth == 0 || least(c0, c1) < margin_mm {
         return false;
     }
     let tm = (t0 + t1) / 2.0;

@@ -11,7 +11,7 @@ use std::collections::BinaryHeap;
 
 use std::cell::Cell;
 
-use crate::collision::Capsule;
+use crate::collision::{Capsule, greatest, least};
 use crate::focal_plane::FocalPlane;
 use crate::kinematics::unit;
 use crate::planner::sampling::HAIR_MM;
@@ -232,7 +232,7 @@ fn search_grid(
             .zip(slack)
             .filter(|((_, m, r), slack)| {
                 let d = mid.distance(*m);
-                slack.set(slack.get().min(d - (reach + r)));
+                slack.set(least(slack.get(), d - (reach + r)));
                 d < reach + r
             })
             .map(|((o, _, _), _)| c.clearance(o));
@@ -240,7 +240,7 @@ fn search_grid(
             .iter()
             .filter(|f| mid.distance(f.centre) < reach + f.radius_mm)
             .map(|f| c.clearance_to_circle(f));
-        robots.chain(posts).fold(cap, f64::min)
+        robots.chain(posts).fold(cap, least)
     };
     let clearance = |a: JointAngles| clearance_of(plane.capsule(i, a));
     let cell_clearance = |ka: i64, kb: i64| clearance_of(capsule_at(ka as f64, kb as f64));
@@ -518,14 +518,14 @@ pub(super) fn step_clear(
     margin_mm: f64,
     clearance: impl Fn(JointAngles) -> f64,
 ) -> bool {
-    if ca.min(cb) >= EDGE_CHECK_MM {
+    if least(ca, cb) >= EDGE_CHECK_MM {
         return true;
     }
-    let keep = margin_mm.min(ca).min(cb);
+    let keep = least(least(margin_mm, ca), cb);
     let moved = g.arm_travel_mm((b.alpha - a.alpha).abs(), (b.beta - a.beta).abs());
     (1..4).all(|k| {
         let s = f64::from(k) / 4.0;
-        if (ca - s * moved).max(cb - (1.0 - s) * moved) >= keep + HAIR_MM {
+        if greatest(ca - s * moved, cb - (1.0 - s) * moved) >= keep + HAIR_MM {
             return true;
         }
         let p = JointAngles::new(

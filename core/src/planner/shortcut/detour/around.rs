@@ -7,7 +7,7 @@ use std::rc::Rc;
 
 use glam::DVec2;
 
-use crate::collision::{Capsule, Circle};
+use crate::collision::{Capsule, Circle, least};
 use crate::planner::sampling::{HAIR_MM, Mover, keeps_margin, proven_clear};
 use crate::robot::JointAngles;
 use crate::trajectory::JointPath;
@@ -376,7 +376,7 @@ impl<'a> Around<'a> {
             known[0].unwrap_or_else(|| c0.capsule.clearance(&n0.capsule)),
             known[1].unwrap_or_else(|| c1.capsule.clearance(&n1.capsule)),
         );
-        if e0.min(e1) < w.margin_mm {
+        if least(e0, e1) < w.margin_mm {
             return false;
         }
         if e0 + e1 >= need {
@@ -417,7 +417,8 @@ impl<'a> Around<'a> {
         };
         // Robot i turns at a steady rate over the step, the neighbour
         // within its travel and its speed.
-        let moved = |a: f64, b: f64| mine * (b - a) / step + their_travel.min(w.speed[n] * (b - a));
+        let moved =
+            |a: f64, b: f64| mine * (b - a) / step + least(their_travel, w.speed[n] * (b - a));
         proven_clear(
             (t0, e0),
             (t1, e1),
@@ -559,7 +560,7 @@ impl<'a> Around<'a> {
                 } else {
                     c.bounded(&self.at(k + 1)[j], keep)
                 };
-                if end.0.min(next.0) < keep
+                if least(end.0, next.0) < keep
                     && !self.pair_clear((a, c), (a, c), k, j, [end.1, next.1])
                 {
                     barred.push(k);
