@@ -188,13 +188,16 @@ fn search_grid(
     let (a_lo, a_hi) = steps(from.alpha, g.alpha_range.min_deg, g.alpha_range.max_deg);
     let (b_lo, b_hi) = steps(from.beta, g.beta_range.min_deg, g.beta_range.max_deg);
     let (wa, wb) = ((a_hi - a_lo + 1) as usize, (b_hi - b_lo + 1) as usize);
-    let cell_angles = |c: usize| {
-        let (ka, kb) = ((c % wa) as i64 + a_lo, (c / wa) as i64 + b_lo);
+    // A cell's angles from its column and row in the grid; the search
+    // has those of the cells around the one it expands at hand, and
+    // working them out from the cell's index is two integer divisions.
+    let offset_angles = |ca: i64, cb: i64| {
         JointAngles::new(
-            from.alpha + ka as f64 * GRID_DEG,
-            from.beta + kb as f64 * GRID_DEG,
+            from.alpha + (ca + a_lo) as f64 * GRID_DEG,
+            from.beta + (cb + b_lo) as f64 * GRID_DEG,
         )
     };
+    let cell_angles = |c: usize| offset_angles((c % wa) as i64, (c / wa) as i64);
     // Every decision below compares a clearance with the margin or with
     // EDGE_CHECK_MM, or with a smaller clearance: a clearance of CAP or more
     // can be reported as CAP without changing any path. That lets a cheap
@@ -386,7 +389,8 @@ fn search_grid(
                 return Some(path_to(parent, last, Some(end)));
             }
             let f = key.f;
-            let here = cell_angles(c);
+            let (ca, cb) = ((c % wa) as i64, (c / wa) as i64);
+            let here = offset_angles(ca, cb);
             if closed[c] || f > cost[c] + heuristic(here) + 1e-12 {
                 continue;
             }
@@ -406,7 +410,6 @@ fn search_grid(
             if (here.beta - 180.0).abs() < nearest.0 {
                 nearest = ((here.beta - 180.0).abs(), c);
             }
-            let (ca, cb) = ((c % wa) as i64, (c / wa) as i64);
             for (da, db) in STEPS {
                 let (na, nb) = (ca + da, cb + db);
                 if na < 0 || nb < 0 || na >= wa as i64 || nb >= wb as i64 {
@@ -416,7 +419,7 @@ fn search_grid(
                 if closed[nc] {
                     continue;
                 }
-                let there = cell_angles(nc);
+                let there = offset_angles(na, nb);
                 if state[nc].is_nan() {
                     state[nc] = cell_clearance(na + a_lo, nb + b_lo);
                     touched.push(nc);
@@ -428,7 +431,7 @@ fn search_grid(
                 if nk < cost[nc] {
                     cost[nc] = nk;
                     parent[nc] = c;
-                    open.push((Reverse(Key::new(nk + heuristic(cell_angles(nc)), nk)), nc));
+                    open.push((Reverse(Key::new(nk + heuristic(there), nk)), nc));
                 }
             }
         }
