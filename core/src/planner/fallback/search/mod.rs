@@ -257,6 +257,9 @@ fn search_grid(
         let (da, db) = (da.abs(), db.abs());
         (da / va).max(db / vb) + TRAVEL_S_PER_DEG * (da + db)
     };
+    // Each of the eight steps' cost, worked out once.
+    let step_cost =
+        STEPS.map(|(da, db)| cost_between((da as f64 * GRID_DEG, db as f64 * GRID_DEG)));
     // Cost to go (s), the straight line's: admissible, and consistent.
     let heuristic = |a: JointAngles| match goal {
         Goal::Exact(t) => cost_between((t.alpha - a.alpha, t.beta - a.beta)),
@@ -410,7 +413,7 @@ fn search_grid(
             if (here.beta - 180.0).abs() < nearest.0 {
                 nearest = ((here.beta - 180.0).abs(), c);
             }
-            for (da, db) in STEPS {
+            for (&(da, db), &step) in STEPS.iter().zip(&step_cost) {
                 let (na, nb) = (ca + da, cb + db);
                 if na < 0 || nb < 0 || na >= wa as i64 || nb >= wb as i64 {
                     continue;
@@ -427,7 +430,7 @@ fn search_grid(
                 if state[nc] < margin_mm || !edge_free(here, there, state[c], state[nc]) {
                     continue;
                 }
-                let nk = cost[c] + cost_between((da as f64 * GRID_DEG, db as f64 * GRID_DEG));
+                let nk = cost[c] + step;
                 if nk < cost[nc] {
                     cost[nc] = nk;
                     parent[nc] = c;
