@@ -558,8 +558,24 @@ impl Key {
     fn new(f: f64, g: f64) -> Self {
         Self {
             f,
-            rank: ((f * 1e9).round() as i64, -(g * 1e9).round() as i64),
+            rank: (nearest_integer(f * 1e9), -nearest_integer(g * 1e9)),
         }
+    }
+}
+
+/// `x.round() as i64`, halves away from zero, for `x` within 2^62:
+/// without SSE4.1 `f64::round` is a call into libm, and the rank of every
+/// cell entered took two (a truncation to an integer is one instruction,
+/// and what it leaves, `x` less an integer within one of it, is exact).
+fn nearest_integer(x: f64) -> i64 {
+    let whole = x as i64;
+    let left = x - whole as f64;
+    if left >= 0.5 {
+        whole + 1
+    } else if left <= -0.5 {
+        whole - 1
+    } else {
+        whole
     }
 }
 
@@ -582,11 +598,37 @@ mod tests {
     #[cfg(target_arch = "wasm32")]
     use wasm_bindgen_test::wasm_bindgen_test as test;
 
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
     use super::*;
     use crate::assignment::{AssignmentOptions, assign};
     use crate::layout::Layout;
     use crate::robot::RobotGeometry;
     use crate::{Scenario, ScenarioSpec};
+
+    #[test]
+    fn nearest_integer_is_round() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let halves = [
+            0.5,
+            1.5,
+            2.5,
+            -0.5,
+            -1.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+        ];
+        let drawn =
+            (0..10_000).map(|_| rng.random_range(-1e15..1e15) * rng.random::<f64>().powi(8));
+        for x in halves
+            .into_iter()
+            .chain([0.0, -0.0, 1e15, -1e15, 4503599627370497.0])
+            .chain(drawn)
+        {
+            assert_eq!(nearest_integer(x), x.round() as i64, "{x}");
+        }
+    }
 
     /// Bench scenario `seed` and its assigned targets' angles.
     fn assigned(plane: &FocalPlane, seed: u64) -> (Scenario, Vec<JointAngles>) {
