@@ -115,11 +115,11 @@ pub fn segment_distance(s: Segment, t: Segment) -> f64 {
 }
 
 /// The lesser of `a` and `b`: for numbers the same as [`f64::min`] (but
-/// for which zero of two it gives), in one instruction where `min`, which
-/// must pass over a NaN, takes five (`segment_distance` is a sixth of a plan's instructions;
-/// 19.94e9 -> 19.47e9 on 20 bench plans, the same plans). For distances
-/// and clearances, which are never NaN: angles and layouts are checked
-/// where they come in.
+/// for which zero of two it gives), in one instruction where `min`,
+/// which must pass over a NaN, takes five (`segment_distance` is a sixth
+/// of a plan's instructions; 19.94e9 -> 19.47e9 on 20 bench plans, the
+/// same plans). For distances and clearances, which are never NaN:
+/// angles and layouts are checked where they come in.
 #[inline]
 pub(crate) fn least(a: f64, b: f64) -> f64 {
     if a < b { a } else { b }
