@@ -188,16 +188,18 @@ fn search_grid(
     let (a_lo, a_hi) = steps(from.alpha, g.alpha_range.min_deg, g.alpha_range.max_deg);
     let (b_lo, b_hi) = steps(from.beta, g.beta_range.min_deg, g.beta_range.max_deg);
     let (wa, wb) = ((a_hi - a_lo + 1) as usize, (b_hi - b_lo + 1) as usize);
-    // A cell's angles from its column and row in the grid; the search
-    // has those of the cells around the one it expands at hand, and
-    // working them out from the cell's index is two integer divisions.
-    let offset_angles = |ca: i64, cb: i64| {
-        JointAngles::new(
-            from.alpha + (ca + a_lo) as f64 * GRID_DEG,
-            from.beta + (cb + b_lo) as f64 * GRID_DEG,
-        )
+    // The angles `ka`, `kb` grid steps (whole or not) from the start.
+    let angles_at =
+        |ka: f64, kb: f64| JointAngles::new(from.alpha + ka * GRID_DEG, from.beta + kb * GRID_DEG);
+    // A cell's column and row in the grid, from its index (two integer
+    // divisions), and its angles from those: the search has the columns
+    // and rows of the cells around the one it expands at hand.
+    let column_row = |c: usize| ((c % wa) as i64, (c / wa) as i64);
+    let offset_angles = |ca: i64, cb: i64| angles_at((ca + a_lo) as f64, (cb + b_lo) as f64);
+    let cell_angles = |c: usize| {
+        let (ca, cb) = column_row(c);
+        offset_angles(ca, cb)
     };
-    let cell_angles = |c: usize| offset_angles((c % wa) as i64, (c / wa) as i64);
     // Every decision below compares a clearance with the margin or with
     // EDGE_CHECK_MM, or with a smaller clearance: a clearance of CAP or more
     // can be reported as CAP without changing any path. That lets a cheap
@@ -340,19 +342,8 @@ fn search_grid(
                     block,
                     ((a_lo, a_hi), (b_lo, b_hi)),
                     &mut clearance_at,
-                    |ka, kb| {
-                        goal_from(JointAngles::new(
-                            from.alpha + ka as f64 * GRID_DEG,
-                            from.beta + kb as f64 * GRID_DEG,
-                        ))
-                        .is_some()
-                    },
-                    |ka, kb| {
-                        heuristic(JointAngles::new(
-                            from.alpha + ka * GRID_DEG,
-                            from.beta + kb * GRID_DEG,
-                        ))
-                    },
+                    |ka, kb| goal_from(angles_at(ka as f64, kb as f64)).is_some(),
+                    |ka, kb| heuristic(angles_at(ka, kb)),
                     margin_mm - coarse_slack_mm(plane, block),
                     seen,
                 );
@@ -392,7 +383,7 @@ fn search_grid(
                 return Some(path_to(parent, last, Some(end)));
             }
             let f = key.f;
-            let (ca, cb) = ((c % wa) as i64, (c / wa) as i64);
+            let (ca, cb) = column_row(c);
             let here = offset_angles(ca, cb);
             if closed[c] || f > cost[c] + heuristic(here) + 1e-12 {
                 continue;
