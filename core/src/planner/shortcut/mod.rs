@@ -131,7 +131,7 @@ pub(super) fn shorten(
             outcomes,
             targets,
             (margin_mm, step_s),
-            lattice_s,
+            (lattice_s, bound),
         )
     };
     let taken = on(paths, outcomes, STEP_S);
@@ -159,14 +159,15 @@ fn standing(outcomes: &[RobotOutcome]) -> (usize, f64) {
 }
 
 /// [`shorten`] on the lattice of `lattice_s` (s), keeping `margin_mm`
-/// (mm), on a grid of `step_s` (s).
+/// (mm), on a grid of `step_s` (s), until the plan ends at its kinematic
+/// lower bound `bound` (s, [`at_bound`]).
 fn shorten_on(
     plane: &FocalPlane,
     paths: &mut [RobotTrajectory],
     outcomes: &mut [RobotOutcome],
     targets: &[JointAngles],
     (margin_mm, step_s): (f64, f64),
-    lattice_s: f64,
+    (lattice_s, bound): (f64, f64),
 ) -> usize {
     let waits = detour::Waits::default();
     let mut s = Shortener {
@@ -209,6 +210,9 @@ fn shorten_on(
     let lead_cap = most_leads(plane.robots.iter().filter(|r| r.enabled).count());
     'lead: loop {
         loop {
+            if at_bound(plane, outcomes, bound) {
+                break 'lead;
+            }
             let mut order: Vec<usize> = (0..plane.len())
                 .filter(|&i| plane.robots[i].enabled)
                 .collect();
@@ -327,6 +331,19 @@ fn shorten_on(
         passes = 0;
     }
     taken
+}
+
+/// Whether every working robot arrives and the latest within
+/// [`MIN_GAIN_S`] of the plan's kinematic lower bound `bound` (s): no
+/// change can then bring the plan in sooner by as much as a change must
+/// gain, and the shortening, whose aim is the coordination time, stops.
+fn at_bound(plane: &FocalPlane, outcomes: &[RobotOutcome], bound: f64) -> bool {
+    let mut working = outcomes
+        .iter()
+        .zip(&plane.robots)
+        .filter(|(_, r)| r.enabled)
+        .map(|(o, _)| o);
+    working.all(|o| o.arrived && o.arrival_s <= bound + MIN_GAIN_S)
 }
 
 /// The most leads a plane of `working` robots may take ([`LEADS`],
@@ -603,6 +620,32 @@ mod tests {
         assert_eq!(paths[0].at(f64::INFINITY), target);
         assert!((paths[0].end_s() - straight).abs() < 1e-9);
         verified(&plane, &paths);
+    }
+
+    #[test]
+    fn a_plan_ending_at_its_lower_bound_is_left_as_it_is() {
+        let (plane, start, target) = two();
+        let detour = [start, JointAngles::new(200.0, 180.0), target];
+        let mut paths = vec![
+            through(&plane, 0, &detour, 5.0),
+            through(&plane, 1, &[JointAngles::FOLDED], 0.0),
+        ];
+        let before = paths.clone();
+        let mut outcomes: Vec<RobotOutcome> = paths.iter().map(arrived).collect();
+        let bound = outcomes[0].arrival_s;
+        let targets = [target, JointAngles::FOLDED];
+        let taken = shorten(
+            &plane,
+            &mut paths,
+            &mut outcomes,
+            &targets,
+            MARGIN_MM,
+            0.25,
+            (900, bound),
+        );
+        assert_eq!(taken, 0);
+        assert!(paths == before);
+        assert_eq!(outcomes[0].arrival_s, bound);
     }
 
     /// Robot 0 of `held` going straight to `target` at once.
