@@ -587,19 +587,24 @@ mod tests {
         assert_eq!(most_leads(5000), 50);
     }
 
-    #[test]
-    fn a_needless_wait_and_detour_are_cut_to_the_straight_move() {
+    /// `two`, robot 0 waiting 5 s and then detouring through alpha 200 on
+    /// its way to its target: the paths and the targets.
+    fn wait_and_detour() -> (FocalPlane, Vec<RobotTrajectory>, [JointAngles; 2]) {
         let (plane, start, target) = two();
-        let g = &plane.geometry;
-        // Waits 5 s, then detours through alpha 200.
         let detour = [start, JointAngles::new(200.0, 180.0), target];
-        let mut paths = vec![
+        let paths = vec![
             through(&plane, 0, &detour, 5.0),
             through(&plane, 1, &[JointAngles::FOLDED], 0.0),
         ];
+        (plane, paths, [target, JointAngles::FOLDED])
+    }
+
+    #[test]
+    fn a_needless_wait_and_detour_are_cut_to_the_straight_move() {
+        let (plane, mut paths, targets) = wait_and_detour();
+        let (g, target) = (&plane.geometry, targets[0]);
         let mut outcomes: Vec<RobotOutcome> = paths.iter().map(arrived).collect();
         let before = outcomes[0].arrival_s;
-        let targets = [target, JointAngles::FOLDED];
         let taken = shorten(
             &plane,
             &mut paths,
@@ -624,16 +629,10 @@ mod tests {
 
     #[test]
     fn a_plan_ending_at_its_lower_bound_is_left_as_it_is() {
-        let (plane, start, target) = two();
-        let detour = [start, JointAngles::new(200.0, 180.0), target];
-        let mut paths = vec![
-            through(&plane, 0, &detour, 5.0),
-            through(&plane, 1, &[JointAngles::FOLDED], 0.0),
-        ];
+        let (plane, mut paths, targets) = wait_and_detour();
         let before = paths.clone();
         let mut outcomes: Vec<RobotOutcome> = paths.iter().map(arrived).collect();
         let bound = outcomes[0].arrival_s;
-        let targets = [target, JointAngles::FOLDED];
         let taken = shorten(
             &plane,
             &mut paths,
