@@ -407,17 +407,18 @@ const EXPECTED_HEX7_SEED_8: u64 = 0xabbc_071f_5a5a_c028;
 
 /// A plan the coarse lattice's shortening leaves late is shortened again
 /// on the fine lattice, and the sooner plan kept, on planes of at least
-/// `fine_shortening_from` robots: bench seed 1 ends at 30.98 s on the
-/// coarse lattice alone (1.30 times its lower bound of 23.89 s, the
-/// default on a plane of 19), 24.23 s with the fine one too.
+/// `fine_shortening_from` robots: bench seed 4 ends at 34.75 s on the
+/// coarse lattice alone (1.49 times its lower bound of 23.26 s, the
+/// default on a plane of 19), 25.25 s with the fine one too. (Seed 1,
+/// at 1.297 times, is not late enough to be shortened again.)
 #[test]
 fn a_late_plan_is_shortened_again_on_the_fine_lattice() {
-    let coarse = bench_plan(1, &CapfParams::default());
+    let coarse = bench_plan(4, &CapfParams::default());
     let params = CapfParams {
         fine_shortening_from: 0,
         ..CapfParams::default()
     };
-    let both = bench_plan(1, &params);
+    let both = bench_plan(4, &params);
     for p in [&coarse, &both] {
         assert!(p.outcome.complete && p.verification.ok);
     }
@@ -425,7 +426,7 @@ fn a_late_plan_is_shortened_again_on_the_fine_lattice() {
         coarse.outcome.coordination_time_s,
         both.outcome.coordination_time_s,
     );
-    assert!(c > 30.0 && b < 25.0, "{c} s, {b} s");
+    assert!(c > 34.0 && b < 26.0, "{c} s, {b} s");
 }
 
 #[test]

@@ -68,11 +68,11 @@ pub struct CapfParams {
     /// field's alone.
     pub straight_finish: bool,
     /// On planes of at least this many working robots, a plan that the
-    /// shortening leaves later than 1.2 times its kinematic lower bound
+    /// shortening leaves later than 1.3 times its kinematic lower bound
     /// (or with a robot short) is shortened a second time, on a lattice
-    /// twice as fine, and the sooner of the two kept (beyond the paper; on
-    /// `csa bench`'s plans of 1000 to 5000 robots it took 1.3 to 2.3
-    /// times the planning). 0 for every plane.
+    /// twice as fine, and the sooner of the two kept (beyond the paper;
+    /// where it runs it takes one to four times a plan's planning again).
+    /// 0 for every plane.
     pub fine_shortening_from: usize,
 }
 

@@ -96,12 +96,19 @@ const MIN_STEP_MM: f64 = 0.05;
 /// left, and a different lattice takes a different chain: on the
 /// 5000-robot suite the fine lattice alone ended 14 of 37 plans sooner
 /// and 20 later, some by 10 s either way, while the better of the two
-/// ended 19 of 50 sooner and none later (`docs/algorithm.md`). On the
-/// bench it brought 131 of 1000 plans in sooner (mean ratio 1.126 ->
-/// 1.111, within 1.3 either way), but each plan it ran on took five to
-/// nine times the instructions, so small planes go without by default:
-/// the console plans in the browser.
-const FINE_ABOVE: f64 = 1.2;
+/// ended 19 of 50 sooner and none later (`docs/algorithm.md`).
+///
+/// 1.3, the planner's target on average: a plan within it gains little
+/// from a second try (from 1.2: 1000-robot suite mean ratio 1.2082
+/// against 1.2019, 5000 robots 1.2861 against 1.2824, the same plans
+/// within 1.3), and a second try took most of a 1000-robot plan's
+/// planning (`hex:1000` seeds 0 and 1, at 1.27 and 1.25: 23.8 s against
+/// 6.0 s, 29.6 s against 11.9 s, the same plans) and the peak heap of
+/// its pair searches. On the bench it brought 131 of 1000 plans in
+/// sooner (mean ratio 1.126 -> 1.111), but each plan it ran on took five
+/// to nine times the instructions, so small planes go without by
+/// default: the console plans in the browser.
+const FINE_ABOVE: f64 = 1.3;
 
 /// Shortens the robots' paths in place, keeping `margin_mm` (mm) to
 /// everything around them: waits pulled in and straight finishes, on a
