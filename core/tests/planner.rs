@@ -413,12 +413,13 @@ const EXPECTED_HEX7_SEED_8: u64 = 0xabbc_071f_5a5a_c028;
 /// at 1.297 times, is not late enough to be shortened again.)
 #[test]
 fn a_late_plan_is_shortened_again_on_the_fine_lattice() {
-    let coarse = bench_plan(4, &CapfParams::default());
+    let seed = 4;
+    let coarse = bench_plan(seed, &CapfParams::default());
     let params = CapfParams {
         fine_shortening_from: 0,
         ..CapfParams::default()
     };
-    let both = bench_plan(4, &params);
+    let both = bench_plan(seed, &params);
     for p in [&coarse, &both] {
         assert!(p.outcome.complete && p.verification.ok);
     }

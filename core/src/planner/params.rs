@@ -71,8 +71,9 @@ pub struct CapfParams {
     /// shortening leaves later than 1.3 times its kinematic lower bound
     /// (or with a robot short) is shortened a second time, on a lattice
     /// twice as fine, and the sooner of the two kept (beyond the paper;
-    /// where it runs it takes one to four times a plan's planning again).
-    /// 0 for every plane.
+    /// where it runs it can take most of the planning: on `hex:1000`
+    /// seeds 0 and 1, 23.8 s against 6.0 s and 29.6 s against 11.9 s,
+    /// `docs/algorithm.md`). 0 for every plane.
     pub fine_shortening_from: usize,
 }
 
