@@ -3,11 +3,12 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-use csa_core::planner::{CapfParams, Coordination, Job, PlanDocument, Revised};
+use csa_core::planner::{CapfParams, Coordination, Job, PlanDocument, Progress, Revised};
 use csa_core::verify::{VerifyOptions, Violation, verify};
 use csa_core::{FocalPlane, assign};
+use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
 use crate::inputs::{self, AssignArgs, PlaneArgs, TargetArgs};
@@ -79,6 +80,18 @@ pub fn params(path: Option<&Path>) -> Result<CapfParams, String> {
     Ok(params)
 }
 
+/// A line on standard error naming the stage the plan is in and how late
+/// it ends so far: a plan of thousands of robots takes minutes. Hidden
+/// where standard error is not a terminal (scripts, `--json` pipes).
+fn stage_spinner() -> ProgressBar {
+    let bar = ProgressBar::new_spinner().with_style(
+        ProgressStyle::with_template("{spinner} {elapsed} {wide_msg}")
+            .expect("a valid template"),
+    );
+    bar.enable_steady_tick(Duration::from_millis(200));
+    bar
+}
+
 pub fn run(args: &Args) -> Result<ExitCode, String> {
     let plane = args.plane.plane()?;
     let options = args.assignment.options()?;
@@ -90,6 +103,8 @@ pub fn run(args: &Args) -> Result<ExitCode, String> {
     let a = assign(&plane, &start, &targets, &options).map_err(|e| e.to_string())?;
     let assignment_ms = clock.elapsed().as_secs_f64() * 1e3;
     let clock = Instant::now();
+    let stage = stage_spinner();
+    let observe = |p: Progress| stage.set_message(p.to_string());
     let job = Job {
         plane: &plane,
         start: &start,
@@ -97,12 +112,15 @@ pub fn run(args: &Args) -> Result<ExitCode, String> {
         options: &options,
         coordination,
         params: &params,
+        observe: &observe,
     };
+    let planned = job.plan(a, args.revisions);
+    stage.finish_and_clear();
     let Revised {
         assignment: a,
         plan: p,
         revisions,
-    } = job.plan(a, args.revisions).map_err(|e| e.to_string())?;
+    } = planned.map_err(|e| e.to_string())?;
     let goal = a.final_configuration();
     let planning_ms = clock.elapsed().as_secs_f64() * 1e3;
     let o = &p.outcome;

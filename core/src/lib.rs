@@ -56,8 +56,8 @@ pub use focal_plane::{
 pub use kinematics::{Branch, IkError, Pose};
 pub use layout::{Layout, LayoutError, LayoutErrorKind, ParseOptions, Site, SiteKind};
 pub use planner::{
-    CapfParams, Coordination, Outcome, Plan, PlanDocument, PlanError, Revised, Revision,
-    assign_and_plan, plan,
+    CapfParams, Coordination, Outcome, Plan, PlanDocument, PlanError, Progress, Revised, Revision,
+    assign_and_plan, plan, plan_observed,
 };
 pub use reachability::{Reach, ReachOptions, Reachability};
 pub use robot::{JointAngles, JointRange, RobotGeometry};

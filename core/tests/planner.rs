@@ -6,7 +6,7 @@ use wasm_bindgen_test::wasm_bindgen_test as test;
 use csa_core::verify::{VerifyOptions, verify};
 use csa_core::{
     AssignmentOptions, CapfParams, Configuration, Coordination, FocalPlane, JointAngles, Layout,
-    PlanError, RobotGeometry, Scenario, ScenarioSpec, assign, plan,
+    PlanError, Progress, RobotGeometry, Scenario, ScenarioSpec, assign, plan, plan_observed,
 };
 use glam::DVec2;
 use rand::{RngExt, SeedableRng};
@@ -138,6 +138,67 @@ fn bench_scenarios_plan_safely() {
 /// Bench seed `seed`, planned directly with `params`.
 fn bench_plan(seed: u64, params: &CapfParams) -> csa_core::planner::Plan {
     bench_plan_with(seed, Coordination::Direct, params).0
+}
+
+/// [`bench_plan`], and every stage the planner told of while making it.
+fn bench_plan_observed(seed: u64, params: &CapfParams) -> (csa_core::planner::Plan, Vec<Progress>) {
+    let plane = FocalPlane::bench19();
+    let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
+    let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
+    let told = std::cell::RefCell::new(Vec::new());
+    let p = plan_observed(
+        &plane,
+        &s.start,
+        &a.final_configuration(),
+        Coordination::Direct,
+        params,
+        &|p| told.borrow_mut().push(p),
+    )
+    .unwrap();
+    (p, told.into_inner())
+}
+
+/// The latest arrivals (s) the shortening told of on the lattice of
+/// `lattice` (s), pass by pass.
+fn shortening_passes(told: &[Progress], lattice: f64) -> Vec<f64> {
+    told.iter()
+        .filter_map(|p| match *p {
+            Progress::Shortening {
+                lattice_s,
+                latest_s,
+                ..
+            } if lattice_s == lattice => Some(latest_s),
+            _ => None,
+        })
+        .collect()
+}
+
+/// An observer only watches: the plan is the same bits, and it is told
+/// the stages in their order, the shortening pass by pass from where the
+/// fallback left the plan to where it ends.
+#[test]
+fn an_observed_plan_is_told_each_stage_in_order_and_is_the_same_plan() {
+    let seed = 4;
+    let params = CapfParams::default();
+    let (p, told) = bench_plan_observed(seed, &params);
+    assert_eq!(plan_digest(&p), plan_digest(&bench_plan(seed, &params)));
+    assert_eq!(told[..2], [Progress::Condition, Progress::Field]);
+    assert!(
+        matches!(told[2], Progress::Fallback { short } if short > 0 && short <= 19),
+        "{:?}",
+        told[2]
+    );
+    assert_eq!(told.last(), Some(&Progress::Verification));
+    let passes = shortening_passes(&told, 0.5);
+    assert_eq!(passes.len(), told.len() - 4, "{told:?}");
+    // Each pass only brings the plan in sooner, and the last told is no
+    // sooner than where the plan ends.
+    assert!(passes.windows(2).all(|w| w[1] <= w[0]), "{passes:?}");
+    let end = p.outcome.coordination_time_s;
+    assert!(
+        passes[0] > end && *passes.last().unwrap() >= end,
+        "{passes:?}, {end} s"
+    );
 }
 
 /// Bench seed `seed`, planned with `coordination` and `params`, and its
@@ -419,7 +480,17 @@ fn a_late_plan_is_shortened_again_on_the_fine_lattice() {
         fine_shortening_from: 0,
         ..CapfParams::default()
     };
-    let both = bench_plan(seed, &params);
+    let (both, told) = bench_plan_observed(seed, &params);
+    // The fine shortening starts again from where the fallback left the
+    // plan, after the coarse one.
+    let (on_coarse, on_fine) = (
+        shortening_passes(&told, 0.5),
+        shortening_passes(&told, 0.25),
+    );
+    assert!(
+        !on_coarse.is_empty() && on_fine.first() == on_coarse.first(),
+        "{told:?}"
+    );
     for p in [&coarse, &both] {
         assert!(p.outcome.complete && p.verification.ok);
     }

@@ -3,9 +3,11 @@
 //! (`performance.now()` in the worker); `progress` receives (done, total,
 //! stage).
 
+use std::cell::RefCell;
+
 use csa_core::planner::completeness;
 use csa_core::planner::revision::MAX_REVISIONS;
-use csa_core::planner::{Job, Revised};
+use csa_core::planner::{Job, Progress, Revised};
 use csa_core::scenario::plane_radius_mm;
 use csa_core::verify::{VerifyOptions, verify};
 use csa_core::{
@@ -151,6 +153,9 @@ pub fn plan(
     let assignment_ms = clock() - t0;
     progress(2, 3, "coordinating and verifying");
     let t1 = clock();
+    // The planner only lends its observer a shared reference.
+    let progress = RefCell::new(progress);
+    let observe = |p: Progress| (progress.borrow_mut())(2, 3, &p.to_string());
     let job = Job {
         plane: &plane,
         start: &start,
@@ -158,6 +163,7 @@ pub fn plan(
         options: &options,
         coordination: setup.coordination,
         params: &setup.params,
+        observe: &observe,
     };
     let Revised {
         assignment: a,
@@ -172,7 +178,7 @@ pub fn plan(
     planned.assignment_ms = assignment_ms;
     planned.planning_ms = planning_ms;
     planned.revisions = revisions;
-    progress(3, 3, "done");
+    (progress.borrow_mut())(3, 3, "done");
     Ok(planned)
 }
 

@@ -213,6 +213,7 @@ fn fill(
         options: &options,
         coordination,
         params,
+        observe: &|_| {},
     };
     let r = job
         .revise(a, p, header.revisions)

@@ -26,6 +26,7 @@ pub mod document;
 mod fallback;
 mod outcome;
 mod params;
+mod progress;
 pub mod revision;
 mod sampling;
 mod shortcut;
@@ -33,6 +34,7 @@ mod shortcut;
 pub use document::{DocumentError, PlanDocument};
 pub use outcome::{Outcome, Plan, RobotOutcome};
 pub use params::{CapfParams, Coordination, DEFAULT_FIELD_ENVELOPE_MM, PlanError};
+pub use progress::Progress;
 pub use revision::{Job, Revised, Revision, RevisionError, assign_and_plan};
 
 use crate::focal_plane::{Configuration, ConfigurationProblem, FocalPlane};
@@ -49,6 +51,26 @@ pub fn plan(
     coordination: Coordination,
     params: &CapfParams,
 ) -> Result<Plan, PlanError> {
+    plan_observed(
+        plane,
+        start,
+        targets,
+        coordination,
+        params,
+        &progress::unobserved,
+    )
+}
+
+/// [`plan`], telling `observe` each stage as it starts ([`Progress`]):
+/// the same plan.
+pub fn plan_observed(
+    plane: &FocalPlane,
+    start: &Configuration,
+    targets: &Configuration,
+    coordination: Coordination,
+    params: &CapfParams,
+    observe: &dyn Fn(Progress),
+) -> Result<Plan, PlanError> {
     params.validate()?;
     check_configuration(plane, start, "start")?;
     check_configuration(plane, targets, "target")?;
@@ -63,8 +85,10 @@ pub fn plan(
     let fibres: Vec<_> = (0..plane.len())
         .map(|i| plane.pose(i, targets[i]).fibre)
         .collect();
+    observe(Progress::Condition);
     let seeking = completeness::seek(plane, &fibres, params);
     let weights = &seeking.weights;
+    observe(Progress::Field);
     let (paths, outcomes, end_s) = match coordination {
         Coordination::Direct => {
             let routes: Vec<Vec<JointAngles>> = targets.iter().map(|&t| vec![t]).collect();
@@ -135,6 +159,10 @@ pub fn plan(
         waves: fallback_waves,
         from_start: fallback_from_start,
     } = if params.fallback {
+        let short = field.outcomes.iter().filter(|o| !o.arrived).count();
+        if short > 0 {
+            observe(Progress::Fallback { short });
+        }
         fall_back(plane, start, field, &targets, params)
     } else {
         field
@@ -170,6 +198,7 @@ pub fn plan(
             params.hold_margin_mm * 0.2,
             params.time_step_s,
             (params.fine_shortening_from, lower_bound_s),
+            observe,
         );
     }
     // Path length and oscillations (joint-velocity reversals) of the final
@@ -193,6 +222,7 @@ pub fn plan(
         }
     }
     let trajectory = Trajectory { robots: paths };
+    observe(Progress::Verification);
     let verification = verify(plane, start, &trajectory, &VerifyOptions::default());
     let arrived = outcomes.iter().filter(|o| o.arrived).count();
     let coordination_time_s = if arrived == plane.len() {

@@ -12,7 +12,7 @@ use crate::assignment::{Assignment, AssignmentError, AssignmentOptions, assign, 
 use crate::focal_plane::{Configuration, FocalPlane};
 use crate::targets::Target;
 
-use super::{CapfParams, Coordination, Plan, PlanError, plan};
+use super::{CapfParams, Coordination, Plan, PlanError, Progress, plan_observed};
 
 /// The most revisions of one assignment: each costs a whole plan.
 pub const MAX_REVISIONS: usize = 2;
@@ -81,6 +81,7 @@ pub fn assign_and_plan(
         options,
         coordination,
         params,
+        observe: &super::progress::unobserved,
     };
     job.plan(a, MAX_REVISIONS)
 }
@@ -100,6 +101,9 @@ pub struct Job<'a> {
     pub coordination: Coordination,
     /// The field's parameters.
     pub params: &'a CapfParams,
+    /// Told each stage of each plan as it starts, and each revision
+    /// ([`Progress`]); it only watches.
+    pub observe: &'a dyn Fn(Progress),
 }
 
 impl Job<'_> {
@@ -140,6 +144,9 @@ impl Job<'_> {
             if avoid.len() == before {
                 break;
             }
+            (self.observe)(Progress::Revision {
+                n: revisions.len() + 1,
+            });
             let a = assign_avoiding(self.plane, self.start, self.targets, self.options, &avoid)?;
             let p = self.plan_of(&a)?;
             let seen = observed(&a, &p);
@@ -174,12 +181,13 @@ impl Job<'_> {
     /// The plan of `assignment`.
     fn plan_of(&self, assignment: &Assignment) -> Result<Plan, PlanError> {
         let goal = assignment.final_configuration();
-        plan(
+        plan_observed(
             self.plane,
             self.start,
             &goal,
             self.coordination,
             self.params,
+            self.observe,
         )
     }
 }
@@ -214,6 +222,7 @@ mod tests {
             fallback: false,
             ..CapfParams::default()
         };
+        let told = std::cell::RefCell::new(Vec::new());
         let job = Job {
             plane: &plane,
             start: &s.start,
@@ -221,9 +230,10 @@ mod tests {
             options: &options,
             coordination: Coordination::Direct,
             params: &params,
+            observe: &|p| told.borrow_mut().push(p),
         };
         let a = assign_avoiding(&plane, &s.start, &s.targets, &options, &[]).unwrap();
-        let p = plan(
+        let p = super::super::plan(
             &plane,
             &s.start,
             &a.final_configuration(),
@@ -244,6 +254,13 @@ mod tests {
         let first_assignment = a.clone();
         let revised = job.revise(a, p, 2).unwrap();
         assert!(!revised.revisions.is_empty());
+        // Each revision is told before its plan's stages (the field alone:
+        // no fallback, no shortening).
+        let stages = [Progress::Condition, Progress::Field, Progress::Verification];
+        let expected: Vec<Progress> = (1..=revised.revisions.len())
+            .flat_map(|n| std::iter::once(Progress::Revision { n }).chain(stages))
+            .collect();
+        assert_eq!(told.into_inner(), expected);
         // The first revision strikes exactly the pairs left short; each
         // strikes what the ones before did, and more.
         assert_eq!(revised.revisions[0].struck, short);

@@ -36,7 +36,7 @@ mod lead;
 
 use detour::{FINE_STEP_S, NoDetour, STEP_S};
 
-use super::RobotOutcome;
+use super::{Progress, RobotOutcome};
 
 /// Passes over the robots in each stage, at most: a finish can clear the
 /// way for another that was checked before it. Each stage (the late
@@ -117,8 +117,10 @@ const FINE_ABOVE: f64 = 1.3;
 /// `fine_from` working robots or more late against its kinematic lower
 /// bound `bound` (s, [`FINE_ABOVE`]), on the fine one too. Updates each
 /// robot's arrival (and brings in a robot that had not arrived, if its
-/// finish reaches the target). Returns how many changes the shortening
+/// finish reaches the target). Tells `observe` where each pass starts
+/// ([`Progress::Shortening`]). Returns how many changes the shortening
 /// kept took.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn shorten(
     plane: &FocalPlane,
     paths: &mut [RobotTrajectory],
@@ -127,6 +129,7 @@ pub(super) fn shorten(
     margin_mm: f64,
     step_s: f64,
     (fine_from, bound): (usize, f64),
+    observe: &dyn Fn(Progress),
 ) -> usize {
     let working = plane.robots.iter().filter(|r| r.enabled).count();
     // What the second shortening starts from, on a plane that may have one.
@@ -139,6 +142,7 @@ pub(super) fn shorten(
             targets,
             (margin_mm, step_s),
             (lattice_s, bound),
+            observe,
         )
     };
     let taken = on(paths, outcomes, STEP_S);
@@ -167,7 +171,8 @@ fn standing(outcomes: &[RobotOutcome]) -> (usize, f64) {
 
 /// [`shorten`] on the lattice of `lattice_s` (s), keeping `margin_mm`
 /// (mm), on a grid of `step_s` (s), until the plan ends at its kinematic
-/// lower bound `bound` (s, [`at_bound`]).
+/// lower bound `bound` (s, [`at_bound`]), telling `observe` where each
+/// pass starts.
 fn shorten_on(
     plane: &FocalPlane,
     paths: &mut [RobotTrajectory],
@@ -175,6 +180,7 @@ fn shorten_on(
     targets: &[JointAngles],
     (margin_mm, step_s): (f64, f64),
     (lattice_s, bound): (f64, f64),
+    observe: &dyn Fn(Progress),
 ) -> usize {
     let waits = detour::Waits::default();
     let mut s = Shortener {
@@ -220,6 +226,16 @@ fn shorten_on(
             if at_bound(plane, outcomes, bound) {
                 break 'lead;
             }
+            let (arrived, latest) = standing(outcomes);
+            observe(Progress::Shortening {
+                lattice_s,
+                latest_s: if arrived == outcomes.len() {
+                    latest
+                } else {
+                    f64::INFINITY
+                },
+                lower_bound_s: bound,
+            });
             let mut order: Vec<usize> = (0..plane.len())
                 .filter(|&i| plane.robots[i].enabled)
                 .collect();
@@ -612,6 +628,7 @@ mod tests {
         let (g, target) = (&plane.geometry, targets[0]);
         let mut outcomes: Vec<RobotOutcome> = paths.iter().map(arrived).collect();
         let before = outcomes[0].arrival_s;
+        let passes = RefCell::new(Vec::new());
         let taken = shorten(
             &plane,
             &mut paths,
@@ -620,8 +637,20 @@ mod tests {
             MARGIN_MM,
             0.25,
             (900, 0.0),
+            &|p| passes.borrow_mut().push(p),
         );
         assert!(taken >= 1);
+        // Each pass is told, the first from where the plan stood.
+        let passes = passes.into_inner();
+        assert!(passes.len() >= 2, "{passes:?}");
+        assert_eq!(
+            passes[0],
+            Progress::Shortening {
+                lattice_s: STEP_S,
+                latest_s: before,
+                lower_bound_s: 0.0
+            }
+        );
         let straight = (60.0 / g.alpha_speed_dps).max(180.0 / g.beta_speed_dps);
         assert!(before > straight + 20.0, "{before} s");
         assert!(
@@ -648,6 +677,7 @@ mod tests {
             MARGIN_MM,
             0.25,
             (900, bound),
+            &|p| panic!("a pass at the lower bound: {p}"),
         );
         assert_eq!(taken, 0);
         assert!(paths == before);
