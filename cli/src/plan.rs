@@ -85,8 +85,7 @@ pub fn params(path: Option<&Path>) -> Result<CapfParams, String> {
 /// where standard error is not a terminal (scripts, `--json` pipes).
 fn stage_spinner() -> ProgressBar {
     let bar = ProgressBar::new_spinner().with_style(
-        ProgressStyle::with_template("{spinner} {elapsed} {wide_msg}")
-            .expect("a valid template"),
+        ProgressStyle::with_template("{spinner} {elapsed} {wide_msg}").expect("a valid template"),
     );
     bar.enable_steady_tick(Duration::from_millis(200));
     bar
