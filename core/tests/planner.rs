@@ -142,19 +142,10 @@ fn bench_plan(seed: u64, params: &CapfParams) -> csa_core::planner::Plan {
 
 /// [`bench_plan`], and every stage the planner told of while making it.
 fn bench_plan_observed(seed: u64, params: &CapfParams) -> (csa_core::planner::Plan, Vec<Progress>) {
-    let plane = FocalPlane::bench19();
-    let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
-    let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
     let told = std::cell::RefCell::new(Vec::new());
-    let p = plan_observed(
-        &plane,
-        &s.start,
-        &a.final_configuration(),
-        Coordination::Direct,
-        params,
-        &|p| told.borrow_mut().push(p),
-    )
-    .unwrap();
+    let (p, _) = bench_plan_told(seed, Coordination::Direct, params, &|p| {
+        told.borrow_mut().push(p)
+    });
     (p, told.into_inner())
 }
 
@@ -208,11 +199,21 @@ fn bench_plan_with(
     coordination: Coordination,
     params: &CapfParams,
 ) -> (csa_core::planner::Plan, Configuration) {
+    bench_plan_told(seed, coordination, params, &|_| {})
+}
+
+/// [`bench_plan_with`], the planner telling `observe` its stages.
+fn bench_plan_told(
+    seed: u64,
+    coordination: Coordination,
+    params: &CapfParams,
+    observe: &dyn Fn(Progress),
+) -> (csa_core::planner::Plan, Configuration) {
     let plane = FocalPlane::bench19();
     let s = Scenario::generate(&plane, &ScenarioSpec::uniform(&plane, seed)).unwrap();
     let a = assign(&plane, &s.start, &s.targets, &AssignmentOptions::default()).unwrap();
     let targets = a.final_configuration();
-    let p = plan(&plane, &s.start, &targets, coordination, params).unwrap();
+    let p = plan_observed(&plane, &s.start, &targets, coordination, params, observe).unwrap();
     (p, targets)
 }
 

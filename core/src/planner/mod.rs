@@ -159,11 +159,7 @@ pub fn plan_observed(
         waves: fallback_waves,
         from_start: fallback_from_start,
     } = if params.fallback {
-        let short = field.outcomes.iter().filter(|o| !o.arrived).count();
-        if short > 0 {
-            observe(Progress::Fallback { short });
-        }
-        fall_back(plane, start, field, &targets, params)
+        fall_back(plane, start, field, &targets, params, observe)
     } else {
         field
     };
@@ -271,18 +267,23 @@ struct Finished {
 /// start configuration (the field's motion dropped). When the fallback
 /// would fold most of the robots anyway ([`fallback::from_start_pays`]),
 /// the start is tried first: the field's time is saved. The other strategy
-/// is tried when the first leaves a robot short.
+/// is tried when the first leaves a robot short. Tells `observe` how many
+/// robots it brings in, if any.
 fn fall_back(
     plane: &FocalPlane,
     start: &Configuration,
     field: Finished,
     targets: &[JointAngles],
     params: &CapfParams,
+    observe: &dyn Fn(Progress),
 ) -> Finished {
     if field.outcomes.iter().all(|o| o.arrived) {
         return field;
     }
     let short: Vec<bool> = field.outcomes.iter().map(|o| !o.arrived).collect();
+    observe(Progress::Fallback {
+        short: short.iter().filter(|&&s| s).count(),
+    });
     let from_start = |outcomes: &[RobotOutcome], limits: fallback::Limits| {
         let fresh: Vec<RobotTrajectory> = plane
             .robots

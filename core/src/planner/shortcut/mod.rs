@@ -226,11 +226,12 @@ fn shorten_on(
             if at_bound(plane, outcomes, bound) {
                 break 'lead;
             }
-            let (arrived, latest) = standing(outcomes);
+            // The latest arrival among the robots that arrive (s).
+            let (arrived, makespan) = standing(outcomes);
             observe(Progress::Shortening {
                 lattice_s,
                 latest_s: if arrived == outcomes.len() {
-                    latest
+                    makespan
                 } else {
                     f64::INFINITY
                 },
@@ -248,11 +249,6 @@ fn shorten_on(
             };
             order.sort_by(|&a, &b| due(&outcomes[b]).total_cmp(&due(&outcomes[a])));
             let before = taken;
-            let makespan = outcomes
-                .iter()
-                .map(due)
-                .filter(|t| t.is_finite())
-                .fold(0.0, f64::max);
             // Read only once widened.
             let latest: Vec<bool> = if widened {
                 outcomes
